@@ -1,0 +1,551 @@
+"""The playback model of a motion graph (format ``kinegraph.graph/2``; docs/graph-json.md "Playback").
+
+A motion graph in the sense of Kovar, Gleicher and Pighin (2002): a motion's own continuation
+(frame f -> f + 1) is an edge like any other, the loop and the transitions are the others. A
+player loops unless it is heading for a transition later in the motion, lands wherever a
+transition lands and plays forward from there, and plans routes by least time. This module is
+the one Python implementation of those rules; the switch latency (``quality``), the graph health
+(``health``) and the viewer-package encoder use it, and ``viewer/src/player.js`` implements the
+same rules for the tablet. Golden cases from real builds (``tests/golden/playback_cases.json``)
+keep the two identical.
+
+Symbols: an edge E goes from frame p of motion a to frame q1 of motion b with splice half-width n:
+
+- ``entry(E) = p - n + 1``: the source frame its first shown frame stands in for;
+- ``land(E) = q1 + n - 1`` (n = 0: q1): where the player stands when the edge's frames are done;
+- ``span(E) = max(2n - 1, 0)``: steps from its first shown frame until then.
+
+"Standing at (m, f)" means the player has just shown motion m's frame f (or the last frame of an
+edge that lands there); every step shows one frame. All waits are whole numbers of steps.
+
+Pure: numbers in, numbers out; no numpy arrays of frames, no I/O.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["Edge", "PlaybackModel", "Player", "model_from_graph_json", "INF"]
+
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class Edge:
+    """A loop or a transition: after frame ``p`` of ``source`` comes frame ``q1`` of ``target``.
+
+    ``n`` is the splice half-width (0: a cut); ``matrix`` the 4x4 row-major floor transform
+    (target coordinates into source coordinates) or None for the identity.
+    """
+
+    source: int
+    p: int
+    target: int
+    q1: int
+    n: int
+    matrix: tuple[tuple[float, ...], ...] | None = None
+
+    @property
+    def entry(self) -> int:
+        return self.p - self.n + 1
+
+    @property
+    def land(self) -> int:
+        return self.q1 + self.n - 1 if self.n > 0 else self.q1
+
+    @property
+    def span(self) -> int:
+        return max(2 * self.n - 1, 0)
+
+
+class PlaybackModel:
+    """Waits, plans and routes of the /2 playback rules for one graph.
+
+    Parameters
+    ----------
+    n_frames : sequence of int, length M
+    loops : sequence of (Edge or None), length M
+        Each motion's loop edge (source = target = the motion, p = loop end, q1 = loop start).
+    transitions : sequence of Edge
+        In graph.json order; indices into this list are the transition indices.
+    start : (int, int), optional
+        (motion, frame) the player starts at; default the loop start of the first motion with a
+        loop, else frame 0 of motion 0.
+    """
+
+    def __init__(self, n_frames: Sequence[int], loops: Sequence[Edge | None], transitions: Sequence[Edge],
+                 start: tuple[int, int] | None = None) -> None:
+        self.F = [int(f) for f in n_frames]
+        self.M = len(self.F)
+        if len(loops) != self.M:
+            raise ValueError(f"{len(loops)} loops for {self.M} motions; give one (or None) per motion")
+        self.loops = list(loops)
+        self.trans = list(transitions)
+        for i, lp in enumerate(self.loops):
+            if lp is not None and not (lp.source == lp.target == i and 0 <= lp.q1 < lp.p < self.F[i]):
+                raise ValueError(f"loop of motion {i} must go from its end back to its start inside the motion, got {lp}")
+        for k, t in enumerate(self.trans):
+            if not (0 <= t.source < self.M and 0 <= t.target < self.M) or t.source == t.target:
+                raise ValueError(f"transition {k} must join two different motions of the graph, got {t.source} -> {t.target}")
+            if not (0 <= t.p < self.F[t.source] and 0 <= t.q1 < self.F[t.target]):
+                raise ValueError(f"transition {k} frames {t.p} -> {t.q1} lie outside the motions")
+        self.out: list[list[int]] = [[] for _ in range(self.M)]
+        self.into: list[list[int]] = [[] for _ in range(self.M)]
+        for k, t in enumerate(self.trans):
+            self.out[t.source].append(k)
+            self.into[t.target].append(k)
+        if start is None:
+            looped = [i for i in range(self.M) if self.loops[i] is not None]
+            start = (looped[0], self.loops[looped[0]].q1) if looped else (0, 0)
+        self.start = (int(start[0]), int(start[1]))
+        self.lo, self.hi = self._ranges()
+        self._G: dict[int, np.ndarray] = {}
+        self._next: dict[int, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ ranges
+    def _ranges(self) -> tuple[list[int], list[int]]:
+        lo: list[list[int]] = [[] for _ in range(self.M)]
+        hi: list[list[int]] = [[] for _ in range(self.M)]
+        for i, lp in enumerate(self.loops):
+            if lp is not None:
+                lo[i].append(lp.q1)
+                hi[i].append(lp.p)
+        for t in self.trans:
+            lo[t.target].append(t.q1)
+            hi[t.source].append(t.entry - 1)
+            hi[t.target].append(t.land)
+        m0, f0 = self.start
+        lo[m0].append(f0)
+        hi[m0].append(f0)
+        return ([min(v) if v else 0 for v in lo], [min(max(v), self.F[i] - 1) if v else self.F[i] - 1 for i, v in enumerate(hi)])
+
+    def has_loop(self, m: int) -> bool:
+        return self.loops[m] is not None
+
+    # ------------------------------------------------------------------ waiting
+    def wait(self, m: int, f: int, x: int) -> float:
+        """Steps from standing at (m, f) until an edge with entry x in m shows its first frame."""
+        if x >= f + 1:
+            return float(x - f)
+        lp = self.loops[m]
+        if lp is not None and f + 1 <= lp.entry and x >= lp.land + 1:
+            return float(x - f + lp.p - lp.q1 + 1)
+        return INF
+
+    def waits(self, m: int, f: np.ndarray, x: int) -> np.ndarray:
+        """``wait`` for many standing frames ``f`` at once (float64 array, inf where never)."""
+        f = np.asarray(f, dtype=np.int64)
+        out = np.where(x >= f + 1, (x - f).astype(np.float64), INF)
+        lp = self.loops[m]
+        if lp is not None and x >= lp.land + 1:
+            around = (x >= f + 1) | (f + 1 > lp.entry)
+            out = np.where(around, out, (x - f + lp.p - lp.q1 + 1).astype(np.float64))
+        return out
+
+    def goal(self, k: int) -> float:
+        """Steps from transition k's first shown frame until its target is reached (its loop, or
+        its first frame when it has none)."""
+        t = self.trans[k]
+        lp = self.loops[t.target]
+        g = t.n
+        if lp is not None:
+            if t.q1 < lp.q1:
+                g += lp.q1 - t.q1
+            elif t.q1 > lp.p:
+                g += self.hi[t.target] - t.q1 + 1
+        return float(g)
+
+    # ------------------------------------------------------------------ routes
+    def G(self, b: int) -> np.ndarray:
+        """Per transition: least steps from its first shown frame until motion b is reached."""
+        if b in self._G:
+            return self._G[b]
+        T = len(self.trans)
+        g = np.full(T, INF)
+        heap: list[tuple[float, int]] = []
+        for k in self.into[b]:
+            g[k] = self.goal(k)
+            heapq.heappush(heap, (g[k], k))
+        done = np.zeros(T, dtype=bool)
+        while heap:
+            d, i = heapq.heappop(heap)
+            if done[i]:
+                continue
+            done[i] = True
+            src = self.trans[i].source
+            x = self.trans[i].entry
+            for e in self.into[src]:
+                te = self.trans[e]
+                if te.target == b or done[e]:
+                    continue
+                nd = te.span + self.wait(src, te.land, x) + d
+                if nd < g[e]:
+                    g[e] = nd
+                    heapq.heappush(heap, (nd, e))
+        self._G[b] = g
+        return g
+
+    def _best(self, b: int, m: int, f: int, r: float, available=None) -> tuple[int, float]:
+        """The transition out of m (lowest index on ties) minimising r + wait + G_b, and that sum."""
+        g = self.G(b)
+        best, total = -1, INF
+        for u in self.out[m]:
+            if not math.isfinite(g[u]) or (available is not None and not available(u)):
+                continue
+            s = r + self.wait(m, f, self.trans[u].entry) + g[u]
+            if s < total:
+                best, total = u, s
+        return best, total
+
+    def next_on_route(self, b: int, k: int) -> int:
+        """After transition k (not into b), the next transition of the route to b (-1: none)."""
+        if b not in self._next:
+            nxt = np.full(len(self.trans), -1, dtype=np.int64)
+            g = self.G(b)
+            for e, te in enumerate(self.trans):
+                if te.target == b or not math.isfinite(g[e]):
+                    continue
+                nxt[e] = self._best(b, te.target, te.land, te.span)[0]
+            self._next[b] = nxt
+        return int(self._next[b][k])
+
+    def route(self, b: int, k: int) -> list[int]:
+        """Transitions of the route to b that starts with transition k."""
+        out = [k]
+        while self.trans[out[-1]].target != b:
+            nxt = self.next_on_route(b, out[-1])
+            if nxt < 0 or len(out) > len(self.trans):
+                raise RuntimeError(f"route to motion {b} broken after transition {out[-1]}")
+            out.append(nxt)
+        return out
+
+    def plan(self, b: int, m: int, f: int, r: int = 0, available=None) -> dict[str, Any] | None:
+        """The plan of a request for motion b made standing at (m, f) r steps ahead.
+
+        Returns None when b cannot be reached from there, else ``{transition, wait, first_wait,
+        frame_wait, route}``: the first transition, steps until b's loop (its first frame without
+        a loop), steps until that transition's first frame, steps until b's first frame, and the
+        transition indices of the route.
+        """
+        u, total = self._best(b, m, f, r, available)
+        if u < 0:
+            return None
+        rt = self.route(b, u)
+        last = rt[-1]
+        return {
+            "transition": u,
+            "wait": total,
+            "first_wait": r + self.wait(m, f, self.trans[u].entry),
+            "frame_wait": total - self.goal(last) + self.trans[last].n,
+            "route": rt,
+        }
+
+    # ------------------------------------------------------------------ taps
+    def taps(self, a: int) -> list[tuple[int, int]]:
+        """(frame, r) of every tap moment of motion a's idle playing (one loop pass, or lo..hi)."""
+        lp = self.loops[a]
+        if lp is None:
+            return [(f, 0) for f in range(self.lo[a], self.hi[a] + 1)]
+        out = [(f, 0) for f in range(lp.q1 + lp.n, lp.p - lp.n + 1)]
+        out += [(lp.land, lp.span - k) for k in range(2 * lp.n)]
+        return out
+
+    def tap_waits(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For every tap moment of a: steps until b's loop, until b's first frame, and the first
+        transition (-1 where b cannot be reached)."""
+        tp = self.taps(a)
+        f = np.array([x[0] for x in tp], dtype=np.int64)
+        r = np.array([x[1] for x in tp], dtype=np.float64)
+        g = self.G(b)
+        total = np.full(len(tp), INF)
+        first = np.full(len(tp), -1, dtype=np.int64)
+        for u in self.out[a]:  # ascending: strict < keeps the lowest index on ties
+            if not math.isfinite(g[u]):
+                continue
+            s = r + self.waits(a, f, self.trans[u].entry) + g[u]
+            better = s < total
+            total = np.where(better, s, total)
+            first = np.where(better, u, first)
+        frame = np.full(len(tp), INF)
+        last_cache: dict[int, int] = {}
+        for i in np.flatnonzero(first >= 0):
+            u = int(first[i])
+            if u not in last_cache:
+                last_cache[u] = self.route(b, u)[-1]
+            last = last_cache[u]
+            frame[i] = total[i] - self.goal(last) + self.trans[last].n
+        return total, frame, first
+
+    # ------------------------------------------------------------------ figures
+    def latency(self, fps: float) -> dict[tuple[int, int], dict[str, Any]]:
+        """Switch latency per ordered pair (docs/graph-json.md "Switch latency"), seconds."""
+        out: dict[tuple[int, int], dict[str, Any]] = {}
+        for a in range(self.M):
+            for b in range(self.M):
+                if a == b:
+                    continue
+                total, frame, first = self.tap_waits(a, b)
+                ok = np.isfinite(total)
+                looped = self.loops[b] is not None
+                via: list[int] = []
+                if ok.any():
+                    idx = np.flatnonzero(ok)
+                    med_i = int(idx[np.argsort(total[idx], kind="stable")[(len(idx) - 1) // 2]])
+                    via = [self.trans[k].target for k in self.route(b, int(first[med_i]))[:-1]]
+                out[(a, b)] = {
+                    "median_s": float(np.median(frame[ok])) / fps if ok.any() else None,
+                    "worst_s": float(frame[ok].max()) / fps if ok.any() else None,
+                    "loop_median_s": float(np.median(total[ok])) / fps if ok.any() and looped else None,
+                    "loop_worst_s": float(total[ok].max()) / fps if ok.any() and looped else None,
+                    "direct": any(self.trans[k].target == b for k in self.out[a]),
+                    "reachable_share": float(ok.mean()) if len(ok) else 0.0,
+                    "via": via,
+                }
+        return out
+
+    def reach(self) -> np.ndarray:
+        """(M, M) bool: some tap moment of a can reach b (the diagonal is True)."""
+        R = np.eye(self.M, dtype=bool)
+        for a in range(self.M):
+            tp = self.taps(a)
+            if not tp:
+                continue
+            f = np.array([x[0] for x in tp], dtype=np.int64)
+            for b in range(self.M):
+                if a == b:
+                    continue
+                g = self.G(b)
+                for u in self.out[a]:
+                    if math.isfinite(g[u]) and np.isfinite(self.waits(a, f, self.trans[u].entry)).any():
+                        R[a, b] = True
+                        break
+        return R
+
+    def usable(self, k: int) -> bool:
+        """Whether any way into transition k's source (a loop pass, a landing, the start) can
+        wait for its entry."""
+        t = self.trans[k]
+        a = t.source
+        anchors = [self.trans[e].land for e in self.into[a]]
+        lp = self.loops[a]
+        if lp is not None:
+            anchors += [lp.land] + list(range(lp.q1 + lp.n, lp.p - lp.n + 1))
+        if self.start[0] == a:
+            anchors.append(self.start[1])
+        return any(math.isfinite(self.wait(a, f, t.entry)) for f in anchors)
+
+
+def _matrix(al: Any) -> tuple[tuple[float, ...], ...] | None:
+    if not al:
+        return None
+    m = al.get("matrix") if isinstance(al, Mapping) else None
+    if m is None:
+        return None
+    return tuple(tuple(float(v) for v in row) for row in m)
+
+
+def model_from_graph_json(graph: Mapping[str, Any]) -> PlaybackModel:
+    """The playback model of a graph.json document (format /2, or /1 read as /2)."""
+    gm = list(graph["motions"])
+    ids = [m["id"] for m in gm]
+    index = {mid: i for i, mid in enumerate(ids)}
+    n_default = int((graph.get("splices") or {}).get("n", 0) or 0)
+    items = (graph.get("splices") or {}).get("items") or []
+
+    def edge_n(entry: Mapping[str, Any]) -> int:
+        if entry.get("n") is not None:
+            return int(entry["n"])
+        sp = entry.get("splice")
+        if sp is None:
+            return 0
+        if isinstance(sp, int) and 0 <= sp < len(items) and items[sp].get("n") is not None:
+            return int(items[sp]["n"])
+        return n_default
+
+    loops: list[Edge | None] = []
+    for i, m in enumerate(gm):
+        lp = m.get("loop")
+        loops.append(None if not lp else Edge(i, int(lp["end"]), i, int(lp["start"]), edge_n(lp), _matrix(lp.get("alignment"))))
+    trans = [Edge(index[t["from"]], int(t["from_frame"]), index[t["to"]], int(t["to_frame"]), edge_n(t), _matrix(t.get("alignment")))
+             for t in graph.get("transitions", [])]
+    st = graph.get("start")
+    start = (index[st["motion"]], int(st["frame"])) if st else None
+    return PlaybackModel([int(m["frames"]) for m in gm], loops, trans, start)
+
+
+# ---------------------------------------------------------------------------- the player
+_I4 = np.eye(4)
+
+
+@dataclass
+class _Shown:
+    motion: int = -1  # motion of the captured frame shown, or of the edge's target inside an edge
+    frame: int = -1  # captured frame shown (-1 inside an edge)
+    edge: int = -1  # -1, or the edge shown: transition index, or -(motion + 2) for a loop
+    k: int = 0  # spliced frame of that edge
+
+
+class Player:
+    """The /2 player, step by step (the reference for ``viewer/src/player.js``'s GraphPlayer).
+
+    After ``step()`` read ``motion``, ``frame`` (-1 inside an edge), ``edge`` (transition index,
+    ``-(m + 2)`` for motion m's loop, -1 none), ``k`` (spliced frame) and ``world`` (4x4
+    row-major placement matrix).
+    """
+
+    def __init__(self, model: PlaybackModel, *, available=None) -> None:
+        self.model = model
+        self.available = available
+        self.reset()
+
+    def reset(self, motion: int | None = None, frame: int | None = None) -> None:
+        md = self.model
+        if motion is None:
+            motion, frame = md.start
+        elif frame is None:
+            lp = md.loops[motion]
+            frame = lp.q1 if lp is not None else md.lo[motion]
+        self.motion, self.frame, self.edge, self.k = int(motion), int(frame), -1, 0
+        self.standing: tuple[int, int] | None = (self.motion, self.frame)
+        self._cur: Edge | None = None
+        self.world = _I4.copy()
+        self.target = -1  # motion a visitor asked for
+        self.auto = -1  # the home a motion without a loop heads for
+        self.planned = -1  # transition taken next
+        self.last_looped = self.motion if md.has_loop(self.motion) else -1
+        self.steps = 0
+        self.events: list[tuple[str, int, int]] = []  # (kind, motion, step): "arrive" for visitors' requests
+        self._idle_home()
+
+    # ------------------------------------------------------------------ requests
+    @property
+    def heading(self) -> int:
+        if self.standing is None and self.edge >= 0:
+            return self.model.trans[self.edge].target
+        return self.motion
+
+    def _anchor(self) -> tuple[int, int, int]:
+        if self.standing is not None:
+            return self.standing[0], self.standing[1], 0
+        e = self._cur
+        return e.target, e.land, e.span - self.k
+
+    def request(self, b: int) -> dict[str, Any] | None:
+        """Ask for motion b; returns the plan (``PlaybackModel.plan``) or None when unreachable.
+        A request for the motion being played cancels any target (returns a zero wait)."""
+        if b == self.heading:
+            self.target, self.auto, self.planned = -1, -1, -1
+            self._idle_home()
+            return {"transition": -1, "wait": 0.0, "first_wait": 0.0, "frame_wait": 0.0, "route": []}
+        self.target, self.auto = b, -1
+        return self._plan()
+
+    def _plan(self) -> dict[str, Any] | None:
+        goal = self.target if self.target >= 0 else self.auto
+        self.planned = -1
+        if goal < 0:
+            return None
+        m, f, r = self._anchor()
+        p = self.model.plan(goal, m, f, r, self.available)
+        if p is not None:
+            self.planned = p["transition"]
+        return p
+
+    def _idle_home(self) -> None:
+        """Standing in a motion without a loop and asked for nothing: plan the way home."""
+        md = self.model
+        if self.target >= 0 or self.auto >= 0 or self.standing is None or md.has_loop(self.standing[0]):
+            return
+        m, f = self.standing
+        best, best_total = -1, INF
+        if self.last_looped >= 0:
+            p = md.plan(self.last_looped, m, f, 0, self.available)
+            if p is not None:
+                best = self.last_looped
+        if best < 0:
+            for b in range(md.M):
+                if b == m or not md.has_loop(b):
+                    continue
+                p = md.plan(b, m, f, 0, self.available)
+                if p is not None and p["wait"] < best_total:
+                    best, best_total = b, p["wait"]
+        if best >= 0:
+            self.auto = best
+            self._plan()
+
+    # ------------------------------------------------------------------ stepping
+    def step(self) -> "Player":
+        md = self.model
+        self.steps += 1
+        if self.standing is None:  # inside an edge
+            e = self._cur
+            self.k += 1
+            if self.k == e.n:
+                self._align(e)
+            if self.k == 2 * e.n - 1:
+                self._stand_after(e)
+            return self
+        m, f = self.standing
+        if self.target >= 0 and self.planned < 0:  # a plan may have become possible (availability)
+            self._plan()
+        u = self.planned
+        t = md.trans[u] if u >= 0 else None
+        lp = md.loops[m]
+        if t is not None and t.source == m and t.entry == f + 1:
+            self._take(t, u)
+        elif lp is not None and lp.entry == f + 1 and not (t is not None and t.source == m and t.entry > f + 1):
+            self._take(lp, -(m + 2))
+        elif f + 1 <= md.hi[m]:
+            self._show(m, f + 1)
+        else:
+            self._show(m, lp.q1 if lp is not None else md.lo[m])
+        return self
+
+    def _show(self, m: int, f: int) -> None:
+        self.motion, self.frame, self.edge, self.k = m, f, -1, 0
+        self.standing = (m, f)
+        if self.model.has_loop(m):
+            self.last_looped = m
+
+    def _take(self, e: Edge, index: int) -> None:
+        if index >= 0:
+            self.planned = -1
+        self._cur = e
+        self.edge, self.k, self.frame = index, 0, -1
+        self.motion = e.target
+        self.standing = None
+        if e.n == 0:
+            self._align(e)
+            self.frame = e.q1
+            self._stand_after(e)
+        elif 2 * e.n - 1 == 0:  # pragma: no cover - n >= 1 gives span >= 1
+            self._stand_after(e)
+
+    def _stand_after(self, e: Edge) -> None:
+        self.standing = (e.target, e.land)
+        if self.model.has_loop(e.target):
+            self.last_looped = e.target
+        if e.source != e.target:  # the end of a transition
+            if self.target == e.target:
+                self.target = -1
+                self.events.append(("arrive", e.target, self.steps))
+            if self.auto == e.target:
+                self.auto = -1
+            if self.target >= 0 or self.auto >= 0:
+                self._plan()
+            else:
+                self.planned = -1
+                self._idle_home()
+
+    def _align(self, e: Edge) -> None:
+        if e.matrix is not None:
+            self.world = self.world @ np.asarray(e.matrix, dtype=np.float64)
+
+    def shown(self) -> tuple[int, int, int, int]:
+        """(motion, frame, edge, k) of the frame shown last."""
+        return (self.motion, self.frame, self.edge, self.k)
