@@ -30,7 +30,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["Edge", "PlaybackModel", "Player", "model_from_graph_json", "INF"]
+__all__ = ["Edge", "PlaybackModel", "Player", "model_of", "model_from_graph_json", "INF"]
 
 INF = math.inf
 
@@ -106,6 +106,8 @@ class PlaybackModel:
         self.lo, self.hi = self._ranges()
         self._G: dict[int, np.ndarray] = {}
         self._next: dict[int, np.ndarray] = {}
+        self._frame: dict[int, np.ndarray] = {}
+        self._taps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ ranges
     def _ranges(self) -> tuple[list[int], list[int]]:
@@ -163,20 +165,29 @@ class PlaybackModel:
     # ------------------------------------------------------------------ routes
     def G(self, b: int) -> np.ndarray:
         """Per transition: least steps from its first shown frame until motion b is reached."""
-        if b in self._G:
-            return self._G[b]
+        if b not in self._G:
+            self._routes(b)
+        return self._G[b]
+
+    def _routes(self, b: int) -> None:
+        """Dijkstra backwards from the transitions into b: G, the route's next transition (the
+        lowest-index minimiser, as a plan made at the end of the transition chooses) and the
+        steps until b's first frame along that route."""
         T = len(self.trans)
         g = np.full(T, INF)
+        nxt = np.full(T, -1, dtype=np.int64)
         heap: list[tuple[float, int]] = []
         for k in self.into[b]:
             g[k] = self.goal(k)
             heapq.heappush(heap, (g[k], k))
         done = np.zeros(T, dtype=bool)
+        order: list[int] = []
         while heap:
             d, i = heapq.heappop(heap)
             if done[i]:
                 continue
             done[i] = True
+            order.append(i)
             src = self.trans[i].source
             x = self.trans[i].entry
             for e in self.into[src]:
@@ -184,11 +195,24 @@ class PlaybackModel:
                 if te.target == b or done[e]:
                     continue
                 nd = te.span + self.wait(src, te.land, x) + d
-                if nd < g[e]:
+                # every wait is at least one step, so all of e's minimisers are popped before e
+                if nd < g[e] or (nd == g[e] and i < nxt[e]):
+                    if nd < g[e]:
+                        heapq.heappush(heap, (nd, e))
                     g[e] = nd
-                    heapq.heappush(heap, (nd, e))
-        self._G[b] = g
-        return g
+                    nxt[e] = i
+        frame = np.full(T, INF)
+        for i in order:  # a transition's next one was popped before it
+            t = self.trans[i]
+            frame[i] = float(t.n) if t.target == b else g[i] - g[nxt[i]] + frame[nxt[i]]
+        self._G[b], self._next[b], self._frame[b] = g, nxt, frame
+
+    def frame_G(self, b: int) -> np.ndarray:
+        """Per transition: steps from its first shown frame until b's first frame, along the route
+        ``G`` chooses (routes go by the time until b's loop, not until its first frame)."""
+        if b not in self._frame:
+            self._routes(b)
+        return self._frame[b]
 
     def _best(self, b: int, m: int, f: int, r: float, available=None) -> tuple[int, float]:
         """The transition out of m (lowest index on ties) minimising r + wait + G_b, and that sum."""
@@ -205,13 +229,7 @@ class PlaybackModel:
     def next_on_route(self, b: int, k: int) -> int:
         """After transition k (not into b), the next transition of the route to b (-1: none)."""
         if b not in self._next:
-            nxt = np.full(len(self.trans), -1, dtype=np.int64)
-            g = self.G(b)
-            for e, te in enumerate(self.trans):
-                if te.target == b or not math.isfinite(g[e]):
-                    continue
-                nxt[e] = self._best(b, te.target, te.land, te.span)[0]
-            self._next[b] = nxt
+            self._routes(b)
         return int(self._next[b][k])
 
     def route(self, b: int, k: int) -> list[int]:
@@ -235,14 +253,12 @@ class PlaybackModel:
         u, total = self._best(b, m, f, r, available)
         if u < 0:
             return None
-        rt = self.route(b, u)
-        last = rt[-1]
         return {
             "transition": u,
             "wait": total,
             "first_wait": r + self.wait(m, f, self.trans[u].entry),
-            "frame_wait": total - self.goal(last) + self.trans[last].n,
-            "route": rt,
+            "frame_wait": total - self.G(b)[u] + self.frame_G(b)[u],
+            "route": self.route(b, u),
         }
 
     # ------------------------------------------------------------------ taps
@@ -258,6 +274,8 @@ class PlaybackModel:
     def tap_waits(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For every tap moment of a: steps until b's loop, until b's first frame, and the first
         transition (-1 where b cannot be reached)."""
+        if (a, b) in self._taps:
+            return self._taps[(a, b)]
         tp = self.taps(a)
         f = np.array([x[0] for x in tp], dtype=np.int64)
         r = np.array([x[1] for x in tp], dtype=np.float64)
@@ -271,14 +289,11 @@ class PlaybackModel:
             better = s < total
             total = np.where(better, s, total)
             first = np.where(better, u, first)
+        g1 = self.frame_G(b)
+        ok = first >= 0
         frame = np.full(len(tp), INF)
-        last_cache: dict[int, int] = {}
-        for i in np.flatnonzero(first >= 0):
-            u = int(first[i])
-            if u not in last_cache:
-                last_cache[u] = self.route(b, u)[-1]
-            last = last_cache[u]
-            frame[i] = total[i] - self.goal(last) + self.trans[last].n
+        frame[ok] = total[ok] - g[first[ok]] + g1[first[ok]]
+        self._taps[(a, b)] = (total, frame, first)
         return total, frame, first
 
     # ------------------------------------------------------------------ figures
@@ -312,18 +327,9 @@ class PlaybackModel:
         """(M, M) bool: some tap moment of a can reach b (the diagonal is True)."""
         R = np.eye(self.M, dtype=bool)
         for a in range(self.M):
-            tp = self.taps(a)
-            if not tp:
-                continue
-            f = np.array([x[0] for x in tp], dtype=np.int64)
             for b in range(self.M):
-                if a == b:
-                    continue
-                g = self.G(b)
-                for u in self.out[a]:
-                    if math.isfinite(g[u]) and np.isfinite(self.waits(a, f, self.trans[u].entry)).any():
-                        R[a, b] = True
-                        break
+                if a != b:
+                    R[a, b] = bool(np.isfinite(self.tap_waits(a, b)[0]).any())
         return R
 
     def usable(self, k: int) -> bool:
@@ -347,6 +353,24 @@ def _matrix(al: Any) -> tuple[tuple[float, ...], ...] | None:
     if m is None:
         return None
     return tuple(tuple(float(v) for v in row) for row in m)
+
+
+def _alignment_matrix(al: Any) -> tuple[tuple[float, ...], ...] | None:
+    if al is None:
+        return None
+    m = np.asarray(al.matrix, dtype=np.float64)
+    return tuple(tuple(float(v) for v in row) for row in m)
+
+
+def model_of(n_frames: Sequence[int], loops: Sequence[Any], transitions: Sequence[Any], n: int,
+             start: tuple[int, int] | None = None) -> PlaybackModel:
+    """The playback model of the core's objects: ``loops.Loop`` (or None) per motion, spliced
+    with half-width n, and ``transitions.Transition`` (their own ``n``, n when None)."""
+    le = [None if lp is None else Edge(i, lp.end, i, lp.start, int(n), _alignment_matrix(getattr(lp, "alignment", None)))
+          for i, lp in enumerate(loops)]
+    te = [Edge(t.source, t.from_frame, t.target, t.to_frame, int(n if t.n is None else t.n), _alignment_matrix(t.alignment))
+          for t in transitions]
+    return PlaybackModel(n_frames, le, te, start)
 
 
 def model_from_graph_json(graph: Mapping[str, Any]) -> PlaybackModel:
@@ -504,6 +528,10 @@ class Player:
             self._show(m, f + 1)
         else:
             self._show(m, lp.q1 if lp is not None else md.lo[m])
+            # rule 4 cut: back at lo a motion without a loop may now wait for an exit it had
+            # passed (a landing after its only way home); without this the player cycled lo..hi
+            # for ever although the latency and health figures had it leave
+            self._idle_home()
         return self
 
     def _show(self, m: int, f: int) -> None:
