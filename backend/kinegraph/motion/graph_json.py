@@ -12,9 +12,11 @@ import math
 import os
 from typing import Any
 
-__all__ = ["FORMAT", "check_graph_json", "read_graph_json"]
+__all__ = ["FORMAT", "FORMATS", "check_graph_json", "read_graph_json"]
 
-FORMAT = "kinegraph.graph/1"
+FORMAT = "kinegraph.graph/2"
+#: formats read (a /1 document plays by the /2 rules, docs/graph-json.md "Reading /1")
+FORMATS = ("kinegraph.graph/1", FORMAT)
 
 
 def _int(v: Any, where: str) -> int:
@@ -29,11 +31,11 @@ def _cost(v: Any, where: str) -> None:
 
 
 def check_graph_json(doc: Any) -> None:
-    """Raise ``ValueError`` when ``doc`` is not a valid kinegraph.graph/1 document."""
+    """Raise ``ValueError`` when ``doc`` is not a valid kinegraph.graph/2 (or /1) document."""
     if not isinstance(doc, dict):
         raise ValueError("graph.json must hold a JSON object")
-    if doc.get("format") != FORMAT:
-        raise ValueError(f"graph.json: format must be {FORMAT!r}, got {doc.get('format')!r}")
+    if doc.get("format") not in FORMATS:
+        raise ValueError(f"graph.json: format must be {FORMAT!r} (or the older {FORMATS[0]!r}), got {doc.get('format')!r}")
     fps = doc.get("fps")
     if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not 0 < fps <= 1000:
         raise ValueError(f"graph.json: fps must be a number in (0, 1000], got {fps!r}")
@@ -61,6 +63,8 @@ def check_graph_json(doc: Any) -> None:
             if not 0 <= s < e < F:
                 raise ValueError(f"graph.json: {where}.loop needs 0 <= start < end < frames ({F}), got {s}..{e}")
             _cost(lp.get("cost"), f"{where}.loop.cost")
+            if lp.get("n") is not None and not 0 <= _int(lp["n"], f"{where}.loop.n") <= 30:
+                raise ValueError(f"graph.json: {where}.loop.n must be 0..30, got {lp['n']}")
     trans = doc.get("transitions")
     if not isinstance(trans, list):
         raise ValueError("graph.json: transitions must be a list")
@@ -75,6 +79,17 @@ def check_graph_json(doc: Any) -> None:
         if not 0 <= pf < frames[t["from"]] or not 0 <= tf < frames[t["to"]]:
             raise ValueError(f"graph.json: {where} frames {pf} -> {tf} lie outside the motions")
         _cost(t.get("cost"), f"{where}.cost")
+        if t.get("n") is not None and not 0 <= _int(t["n"], f"{where}.n") <= 150:
+            raise ValueError(f"graph.json: {where}.n must be 0..150, got {t['n']}")
+        if "synthesized" in t and not isinstance(t["synthesized"], bool):
+            raise ValueError(f"graph.json: {where}.synthesized must be true or false, got {t['synthesized']!r}")
+    st = doc.get("start")
+    if st is not None:
+        if not isinstance(st, dict) or st.get("motion") not in frames:
+            raise ValueError(f"graph.json: start.motion must be a motion id, got {st!r}")
+        f0 = _int(st.get("frame"), "start.frame")
+        if not 0 <= f0 < frames[st["motion"]]:
+            raise ValueError(f"graph.json: start.frame {f0} lies outside motion {st['motion']!r}")
     if not isinstance(doc.get("params"), dict):
         raise ValueError("graph.json: params must be an object")
 

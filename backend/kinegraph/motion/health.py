@@ -1,8 +1,9 @@
-"""Graph health: which motion reaches which, dead ends, unreachable motions (DESIGN.md 4).
+"""Graph health: which motion reaches which, dead ends, unreachable motions, bridges (DESIGN.md 4).
 
-A transition is *usable* when a looping player can take it: its source frame lies inside the
-source motion's loop (anywhere, when the motion has no loop and is played through once).
-Reachability follows usable transitions only.
+Reachability follows the playback model (``playback.py``, docs/graph-json.md "Playback"): motion a
+reaches motion b when a request for b made at some moment of a's idle playing has a finite wait,
+the same rule the switch latency and the player use. A transition is *unusable* when no way into
+its source (a pass of the loop, the end of a transition into it, the start) can wait for it.
 """
 
 from __future__ import annotations
@@ -12,15 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kinegraph.motion.loops import Loop
+from kinegraph.motion.playback import PlaybackModel
 from kinegraph.motion.transitions import Transition
 
-__all__ = ["Health", "graph_health", "usable"]
-
-
-def usable(t: Transition, loops: list[Loop | None]) -> bool:
-    """Whether a looping player in ``t.source`` can take ``t``."""
-    lp = loops[t.source]
-    return lp is None or lp.start <= t.p <= lp.end
+__all__ = ["Health", "graph_health"]
 
 
 @dataclass(frozen=True)
@@ -30,17 +26,19 @@ class Health:
     Attributes
     ----------
     reach : ndarray of shape (M, M), bool
-        ``reach[a, b]``: some path of usable transitions leads from motion a to motion b.
+        ``reach[a, b]``: a request for b made while a plays can be answered.
     reachability : float
         Share of ordered pairs (a != b) with ``reach[a, b]``; 1.0 for a single motion.
     dead_ends : list of int
-        Motions with no usable transition out (the player is stuck there).
+        Motions from which no other motion can be reached (a viewer there cannot switch away).
     unreachable : list of int
         Motions no other motion reaches.
     no_loop : list of int
-        Motions without a loop (played through once, then they stop).
+        Motions without a loop (played through, then the player heads home).
     unusable : list of int
-        Indices of transitions a looping player never takes.
+        Indices of transitions the player never takes.
+    bridges : list of int
+        Indices of synthesized transitions (``bridges.py``).
     warnings : list of str
         Readable sentences for the editor and the command line.
     """
@@ -51,6 +49,7 @@ class Health:
     unreachable: list[int] = field(default_factory=list)
     no_loop: list[int] = field(default_factory=list)
     unusable: list[int] = field(default_factory=list)
+    bridges: list[int] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
 
     def to_json(self, ids: list[str]) -> dict:
@@ -61,64 +60,72 @@ class Health:
             "unreachable": [ids[i] for i in self.unreachable],
             "no_loop": [ids[i] for i in self.no_loop],
             "unusable_transitions": list(self.unusable),
+            "bridges": list(self.bridges),
             "warnings": list(self.warnings),
         }
 
 
-def graph_health(ids: list[str], n_frames: list[int], loops: list[Loop | None], transitions: list[Transition]) -> Health:
-    """Reachability, dead ends, unreachable motions and warnings.
+def graph_health(ids: list[str], model: PlaybackModel, loops: list[Loop | None], transitions: list[Transition], *,
+                 fps: float = 30.0, threshold_per_joint: float | None = None, joints_used: list[int] | None = None) -> Health:
+    """Reachability, dead ends, unreachable motions, bridges and warnings.
 
     Parameters
     ----------
     ids : list of str, length M
         Motion ids used in warnings.
-    n_frames : list of int, length M
+    model : PlaybackModel
+        The graph's playback model (``playback.model_of``), built from ``loops`` and ``transitions``.
     loops : list of Loop or None, length M
     transitions : list of Transition
+        In the model's order; ``synthesized`` ones are bridges.
+    fps : float
+        For durations in warnings.
+    threshold_per_joint : float, optional
+        The search's threshold, to say how far a bridge is above it.
+    joints_used : list of int, optional
+        Joints compared per transition (for the cost per joint in warnings; default 20).
     """
     M = len(ids)
     warnings: list[str] = []
-    adj = np.zeros((M, M), dtype=bool)
-    unusable_idx = []
-    for i, t in enumerate(transitions):
-        if usable(t, loops):
-            adj[t.source, t.target] = True
-        else:
-            unusable_idx.append(i)
-            lp = loops[t.source]
-            warnings.append(
-                f"transition {ids[t.source]} -> {ids[t.target]} leaves at frame {t.p}, outside {ids[t.source]}'s loop "
-                f"{lp.start}..{lp.end}: a looping player never takes it"
-            )
+    unusable_idx = [k for k in range(len(transitions)) if not model.usable(k)]
+    for k in unusable_idx:
+        t = transitions[k]
+        warnings.append(f"transition {ids[t.source]} -> {ids[t.target]} (frame {t.from_frame} -> {t.to_frame}) can never be "
+                        f"taken: no way into {ids[t.source]} passes frame {t.from_frame} before it")
+    for t in transitions:
         lt = loops[t.target]
         if lt is not None and t.to_frame > lt.end:
             warnings.append(
                 f"transition {ids[t.source]} -> {ids[t.target]} lands at frame {t.to_frame}, after {ids[t.target]}'s loop "
-                f"end {lt.end}: the player skips the loop and stops at the end of the motion"
+                f"end {lt.end}: the player plays on and cuts back to the loop start"
             )
-    reach = adj.copy()
-    np.fill_diagonal(reach, True)
-    for k in range(M):  # Warshall closure
-        reach |= reach[:, k : k + 1] & reach[k : k + 1, :]
+    bridges = [k for k, t in enumerate(transitions) if t.synthesized]
+    for k in bridges:
+        t = transitions[k]
+        J = joints_used[k] if joints_used is not None else 20
+        per = t.cost / max(J, 1)
+        above = f", {per / threshold_per_joint:.1f} x the threshold" if threshold_per_joint else ""
+        n = t.n or 0
+        warnings.append(f"bridge {ids[t.source]} -> {ids[t.target]} (frame {t.from_frame} -> {t.to_frame}) was synthesized to "
+                        f"connect the graph: cost {per:.3f} m per joint{above}, blended over {2 * n / fps:.2f} s")
+    reach = model.reach()
     off = ~np.eye(M, dtype=bool)
     share = float(reach[off].mean()) if M > 1 else 1.0
     no_loop = [i for i in range(M) if loops[i] is None]
     for i in no_loop:
-        warnings.append(f"{ids[i]} has no loop: it plays once ({n_frames[i]} frames) and stops unless a transition leaves it")
+        warnings.append(f"{ids[i]} has no loop: it plays through once, then the player heads back to a motion with a loop")
     dead, unreach = [], []
     if M > 1:
-        out_deg = (adj & off).sum(axis=1)
-        in_deg = (adj & off).sum(axis=0)
         for i in range(M):
-            if out_deg[i] == 0:
+            if not reach[i][off[i]].any():
                 dead.append(i)
-                warnings.append(f"{ids[i]} is a dead end: no transition leaves it, so a viewer who reaches it cannot switch away")
-            if in_deg[i] == 0:
+                warnings.append(f"{ids[i]} is a dead end: no other motion can be reached from it, so a viewer who reaches it cannot switch away")
+            if not reach[:, i][off[:, i]].any():
                 unreach.append(i)
-                warnings.append(f"{ids[i]} is unreachable: no transition from another motion leads to it")
+                warnings.append(f"{ids[i]} is unreachable: no other motion leads to it")
         missing = [(a, b) for a in range(M) for b in range(M) if a != b and not reach[a, b]]
         if missing and len(missing) <= 10:
             warnings.append("no way from " + ", ".join(f"{ids[a]} to {ids[b]}" for a, b in missing))
         elif missing:
             warnings.append(f"{len(missing)} of {M * (M - 1)} ordered motion pairs have no way between them")
-    return Health(reach, share, dead, unreach, no_loop, unusable_idx, warnings)
+    return Health(reach, share, dead, unreach, no_loop, unusable_idx, bridges, warnings)

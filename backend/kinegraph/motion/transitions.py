@@ -1,34 +1,43 @@
 """Transition edges between two motions (paper 4.2 and what the product adds to it).
 
 A transition (p in A, q in B) means: after showing A's frame p the player shows B's frame q + 1;
-graph.json holds ``{from, to, from_frame: p, to_frame: q + 1, cost}``, cost = DistMotion(p, q).
+graph.json holds ``{from, to, from_frame: p, to_frame: q + 1, cost, n}``, cost = DistMotion(p, q).
 
 The paper keeps, for every ordered pair, the single pair of least DistMotion over all frames,
-if it is under a threshold. With the default parameters the search is restricted to the
-playable ranges - the source frame inside the source's loop, the target frame inside the
-target's loop - and keeps up to ``max_per_pair`` separated local minima under the threshold, so
-a tap is answered soon wherever the loop is. Restricting the search to loops also keeps an hour
-of motion cheap: the work is the sum of loop-length products, not of motion-length products.
+if it is under a threshold. With the default parameters the search covers what the playback
+model (docs/graph-json.md "Playback", ``playback.py``) can play: a transition may leave anywhere
+from the source loop onward (up to ``leave_after_loop_s`` past its end) and land anywhere that
+leads into the target loop by playing forward (from ``land_before_loop_s`` before its start); a
+motion without a loop is played through, so transitions land in its first part and leave from
+its tail (``oneshot_land_share``, ``oneshot_leave_share`` of its movement). Up to
+``max_per_pair`` separated local minima under the threshold are kept per ordered pair. With
+``select="latency"`` they are chosen greedily by how much each shortens the wait of a tap at a
+random moment of the source's idle playing (its loop pass) until the target is reached
+(``playback.py``'s waits), ties by cost: an exit inside the loop (answered within one pass)
+beats one in the take's tail, a landing near the target's loop beats one in its idle head, and
+exits spread round the loop beat exits side by side. Bounding the ranges around the loops keeps
+an hour of motion cheap: the work is the sum of range products, not of motion-length products.
 
 Frames near a loop's junction are left out so a transition's spliced frames never overlap the
-loop's own: with splice half-width n, p lies in [start + 2n - 1, end] and q + 1 in
-[start, end - 2n + 1] (see ``playable_ranges``).
+loop's own (see ``search_ranges``).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.ndimage import minimum_filter
 
-from kinegraph.motion.align import Alignment, aligned_dist_motion, alignment_from_pair
+from kinegraph.motion.activity import joint_speed
+from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_bounded, alignment_from_pair
 from kinegraph.motion.distance import dist_motion
 from kinegraph.motion.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
+from kinegraph.motion.playback import Edge, PlaybackModel
 
-__all__ = ["Transition", "playable_ranges", "find_transitions", "pair_cost"]
+__all__ = ["Transition", "Query", "search_ranges", "motion_ranges", "find_transitions", "pair_search", "pair_candidates", "pair_cost", "in_loop"]
 
 #: Side of the square blocks of the all-frames search, frames.
 _BLOCK = 2048
@@ -48,6 +57,13 @@ class Transition:
         DistMotion(p, q), metres summed over joints (after floor alignment when it is on).
     alignment : Alignment or None
         Maps the target's coordinates into the source's (None: identity).
+    n : int or None
+        Splice half-width of this edge (None: the graph's ``params.splice.n``).
+    synthesized : bool
+        A bridge (``bridges.py``): its cost may exceed the threshold.
+    purpose : str
+        Why a bridge was added: "join" (to connect motions that could not reach one another) or
+        "shortcut" (to shorten switch waits); "" for a found transition.
     """
 
     source: int
@@ -56,6 +72,9 @@ class Transition:
     q: int
     cost: float
     alignment: Alignment | None = None
+    n: int | None = None
+    synthesized: bool = False
+    purpose: str = ""
 
     @property
     def from_frame(self) -> int:
@@ -65,28 +84,73 @@ class Transition:
     def to_frame(self) -> int:
         return self.q + 1
 
+    def half_width(self, default: int) -> int:
+        """Splice half-width of this edge (``default`` when the edge does not say)."""
+        return default if self.n is None else int(self.n)
 
-def playable_ranges(F: int, loop: Loop | None, n: int) -> tuple[tuple[int, int], tuple[int, int]]:
-    """Frames a looping player can leave from and land on (inclusive ranges).
+
+def _cumulative_movement(joints: np.ndarray, valid: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+    """Share of the motion's joint movement shown up to and including each frame (0..1)."""
+    s = joint_speed(joints, valid, mask)
+    tot = float(s.sum())
+    if tot <= 0:
+        return np.linspace(0.0, 1.0, len(s)) if len(s) > 1 else np.ones(len(s))
+    return np.cumsum(s) / tot
+
+
+def search_ranges(
+    F: int, loop: Loop | None, n: int, params: GraphParams, *, cumulative: np.ndarray | None = None, loop_n: int | None = None
+) -> tuple[tuple[int, int], tuple[int, int]]:
+    """Frames a transition of half-width n may leave from (from_frame) and land on (to_frame).
 
     Parameters
     ----------
     F : int
         Frames of the motion.
     loop : Loop or None
-        The motion's loop; without one the whole motion is playable.
+        The motion's loop.
     n : int
-        Splice half-width.
+        Splice half-width of the edge searched.
+    params : GraphParams
+        ``params.transitions`` ranges; ``params.splice.n`` is the loop's own half-width.
+    cumulative : ndarray of shape (F,), optional
+        ``_cumulative_movement`` of the motion, for the one-shot shares of a motion without a loop.
+    loop_n : int, optional
+        Half-width of the loop's splice (default ``params.splice.n``).
 
     Returns
     -------
     (leave_lo, leave_hi), (land_lo, land_hi)
-        A transition may leave at p in leave_lo..leave_hi and land at q + 1 in land_lo..land_hi.
+        Inclusive ranges of from_frame and to_frame (a range with hi < lo is empty). With a loop
+        (start s, end e, half-width n_L) the entry ``from_frame - n + 1`` lies after the loop
+        splice's frames and the landing ``to_frame + n - 1`` before them, so the player can still
+        take the loop after landing and an edge never overlaps the loop's own spliced frames.
     """
-    if loop is None:
+    tp = params.transitions
+    if not tp.playable_only:
         return (0, F - 1), (0, F - 1)
-    s, e = loop.start, loop.end
-    return (min(e, s + 2 * n - 1), e), (s, max(s, e - 2 * n + 1))
+    fps = params.fps
+    if loop is not None:
+        s, e = loop.start, loop.end
+        nl = params.splice.n if loop_n is None else int(loop_n)
+        leave_lo = s + max(nl, 1) + n - 1
+        leave_hi = min(F - 1, e + int(round(tp.leave_after_loop_s * fps)))
+        land_lo = max(0, s - int(round(tp.land_before_loop_s * fps)))
+        land_hi = e - nl + 1 - max(n, 1)
+        return (leave_lo, leave_hi), (land_lo, land_hi)
+    if cumulative is None or (tp.oneshot_land_share >= 1 and tp.oneshot_leave_share <= 0):
+        return (0, F - 1), (0, F - 1)
+    c = np.asarray(cumulative, dtype=np.float64)
+    land_hi = int(np.searchsorted(c, tp.oneshot_land_share, side="right")) - 1 if tp.oneshot_land_share < 1 else F - 1
+    leave_lo = int(np.searchsorted(c, tp.oneshot_leave_share, side="left")) if tp.oneshot_leave_share > 0 else 0
+    return (min(leave_lo, F - 1), F - 1), (0, max(land_hi, 0))
+
+
+def in_loop(t: Transition, loops: list[Loop | None]) -> bool:
+    """Whether t leaves inside its source's loop and lands inside its target's (loop-to-loop);
+    an end in a motion without a loop counts as inside."""
+    a, b = loops[t.source], loops[t.target]
+    return (a is None or a.start <= t.from_frame <= a.end) and (b is None or b.start <= t.to_frame <= b.end)
 
 
 def _local_minima(D: np.ndarray, r: int) -> np.ndarray:
@@ -106,24 +170,100 @@ def _select(cands: list[tuple[float, int, int]], k: int, sep: int) -> list[tuple
     return out
 
 
-def _pair_candidates(
-    A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_used
-) -> tuple[list[tuple[float, int, int]], dict]:
-    """Candidate pairs (cost, p, q) of one ordered pair inside the given frame ranges."""
+def _select_latency(cands, k: int, sep: int, F_a: int, loop_a: Loop | None, F_b: int, loop_b: Loop | None, n: int, n_loop: int,
+                    taps: list[tuple[int, int]]) -> list[tuple[float, int, int]]:
+    """Greedy: the candidate that most lowers the mean wait of the source's tap moments for the
+    target (to its loop), then the next, each at least ``sep`` source frames from those kept."""
+    if not cands or not taps:
+        return _select(cands, k, sep)
+    la = None if loop_a is None else Edge(0, loop_a.end, 0, loop_a.start, n_loop)
+    src = PlaybackModel([F_a], [la], [], start=(0, 0))
+    f = np.array([t[0] for t in taps], dtype=np.int64)
+    r = np.array([t[1] for t in taps], dtype=np.float64)
+    P = np.array([c[1] for c in cands], dtype=np.int64)
+    Q1 = np.array([c[2] + 1 for c in cands], dtype=np.int64)
+    goal = np.full(len(cands), float(n))
+    if loop_b is not None:
+        goal += np.where(Q1 < loop_b.start, loop_b.start - Q1, 0)
+        goal += np.where(Q1 > loop_b.end, F_b - Q1, 0)
+    W = np.stack([r + src.waits(0, f, int(x)) for x in P - n + 1]) + goal[:, None]  # (candidates, taps)
+    big = 10.0 * (F_a + F_b) + 1.0  # a tap no candidate answers counts as a very long wait
+    W = np.where(np.isfinite(W), W, big)
+    cost = np.array([c[0] for c in cands])
+    cur = np.full(len(taps), big)
+    chosen: list[int] = []
+    free = np.ones(len(cands), dtype=bool)
+    while len(chosen) < k and free.any():
+        gain = cur.mean() - np.minimum(cur[None, :], W).mean(axis=1)
+        gain = np.where(free, gain, -np.inf)
+        best = np.flatnonzero(gain >= gain.max() - 1e-9)
+        if gain.max() <= 1e-9 and chosen:
+            break
+        c = int(best[np.argmin(cost[best])])
+        chosen.append(c)
+        cur = np.minimum(cur, W[c])
+        free &= np.abs(P - P[c]) >= sep
+    return [cands[c] for c in chosen]
+
+
+def _tap_frames(F: int, loop: Loop | None, leave: tuple[int, int], land: tuple[int, int], n_loop: int) -> list[tuple[int, int]]:
+    """The source's tap moments as the playback model has them: one pass of its loop, or (no
+    loop) the frames from its first landing to its last exit."""
+    if loop is not None:
+        lp = Edge(0, loop.end, 0, loop.start, n_loop)
+        return [(f, 0) for f in range(lp.q1 + lp.n, lp.p - lp.n + 1)] + [(lp.land, lp.span - k) for k in range(2 * lp.n)]
+    return [(f, 0) for f in range(max(0, land[0]), min(F - 1, leave[1]) + 1)]
+
+
+@dataclass(frozen=True)
+class Query:
+    """What to take from one ordered pair's DistMotion (``pair_search``).
+
+    Attributes
+    ----------
+    n : int
+        Splice half-width the edge needs room for.
+    max_cost_per_joint : float
+        Keep candidates at most this DistMotion per joint, metres.
+    rows, cols : (int, int)
+        Inclusive ranges of from_frame p and of q = to_frame - 1 (inside the searched ones).
+    min_cost_per_joint : float
+        Keep only candidates above this (bridges: above the threshold).
+    """
+
+    n: int
+    max_cost_per_joint: float
+    rows: tuple[int, int]
+    cols: tuple[int, int]
+    min_cost_per_joint: float = -math.inf
+
+
+def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_used, queries: list[Query]
+                ) -> list[tuple[list[tuple[float, int, int]], dict]]:
+    """Candidate pairs (cost, p, q) of one ordered pair for several queries from one DistMotion.
+
+    DistMotion (floor-aligned when ``params.align.enabled``) is computed once over ``rows`` x
+    ``cols`` (from_frame p, q = to_frame - 1; inclusive), in blocks of 2048 x 2048 with a halo for
+    the local-minimum test, and each query keeps the local minima (with
+    ``transitions.require_local_minimum``) within its own ranges and cost limits whose splice
+    frames are tracked. Returns, per query, the candidates and the floor alignment of each (by
+    (p, q)) when alignment is on.
+    """
     tp = params.transitions
-    N, n = params.window, params.splice.n
-    max_cost = tp.max_cost_per_joint * J_used
+    N = params.window
     r = N if tp.require_local_minimum else 0
-    ok_from, _ = splice_ready(va, n)
-    _, ok_to = splice_ready(vb, n)
-    rowok = ca & ok_from
-    colok = np.zeros(len(vb), dtype=bool)
-    colok[:-1] = cb[:-1] & ok_to[1:]  # q is matched, q + 1 is shown first
+    out: list[tuple[list[tuple[float, int, int]], dict]] = [([], {}) for _ in queries]
+    prepared = []
+    for qu in queries:
+        ok_from, _ = splice_ready(va, qu.n)
+        _, ok_to = splice_ready(vb, qu.n)
+        colok = np.zeros(len(vb), dtype=bool)
+        colok[:-1] = cb[:-1] & ok_to[1:]  # q is matched, q + 1 is shown first
+        prepared.append((ca & ok_from, colok, qu.max_cost_per_joint * J_used, qu.min_cost_per_joint * J_used))
     (r0, r1), (c0, c1) = rows, cols  # inclusive
-    cands: list[tuple[float, int, int]] = []
-    aligns: dict = {}
-    if r1 < r0 or c1 < c0:
-        return cands, aligns
+    if r1 < r0 or c1 < c0 or not queries:
+        return out
+    limit = max(p[2] for p in prepared)
     for b0 in range(r0, r1 + 1, _BLOCK):
         b1 = min(r1, b0 + _BLOCK - 1)
         for d0 in range(c0, c1 + 1, _BLOCK):
@@ -132,33 +272,54 @@ def _pair_candidates(
             g0, g1 = max(r0, b0 - r), min(r1, b1 + r)
             h0, h1 = max(c0, d0 - r), min(c1, d1 + r)
             if params.align.enabled:
-                D, T, planes = aligned_dist_motion(
-                    A, va, B, vb, N, mask, np.arange(g0, g1 + 1), np.arange(h0, h1 + 1), up_axis=params.align.up_axis
-                )
+                # pairs above every query's limit are left at +inf unevaluated: they pass no query,
+                # and a local minimum under a limit stays one (its neighbours are above it)
+                D, _, T, planes = aligned_dist_motion_bounded(A, va, B, vb, N, mask, (g0, g1), (h0, h1), limit=limit,
+                                                              up_axis=params.align.up_axis)
             else:
                 D = dist_motion(A, va, B, vb, N, mask, rows=(g0, g1 + 1), cols=(h0, h1 + 1)).astype(np.float64)
                 T = None
-            ok = _local_minima(D, r) & (D <= max_cost)
-            ok &= rowok[g0 : g1 + 1, None] & colok[None, h0 : h1 + 1]
-            core = np.zeros_like(ok)
-            core[b0 - g0 : b1 - g0 + 1, d0 - h0 : d1 - h0 + 1] = True
-            ok &= core
-            if not ok.any():
-                continue
-            if not tp.require_local_minimum:
-                # without local minima every entry qualifies: keep the best per source frame
-                Dm = np.where(ok, D, np.inf)
-                jj = np.argmin(Dm, axis=1)
-                ii = np.flatnonzero(np.isfinite(Dm[np.arange(len(jj)), jj]))
-                pairs = [(ii_, jj[ii_]) for ii_ in ii]
-            else:
-                pairs = list(zip(*np.nonzero(ok)))
-            for i, j in pairs:
-                p, q = g0 + int(i), h0 + int(j)
-                cands.append((float(D[i, j]), p, q))
-                if T is not None:
-                    aligns[(p, q)] = alignment_from_pair(T[i, j], planes, params.align.up_axis)
-    return cands, aligns
+            is_min = _local_minima(D, r)
+            ri = np.arange(g0, g1 + 1)
+            ci = np.arange(h0, h1 + 1)
+            for k, (qu, (rowok, colok, max_cost, min_cost)) in enumerate(zip(queries, prepared)):
+                rsel = rowok[g0 : g1 + 1] & (ri >= max(b0, qu.rows[0])) & (ri <= min(b1, qu.rows[1]))
+                csel = colok[h0 : h1 + 1] & (ci >= max(d0, qu.cols[0])) & (ci <= min(d1, qu.cols[1]))
+                if not rsel.any() or not csel.any():
+                    continue
+                ok = is_min & (D <= max_cost) & (D > min_cost) & rsel[:, None] & csel[None, :]
+                if not ok.any():
+                    continue
+                if not tp.require_local_minimum:
+                    # without local minima every entry qualifies: keep the best per source frame
+                    Dm = np.where(ok, D, np.inf)
+                    jj = np.argmin(Dm, axis=1)
+                    ii = np.flatnonzero(np.isfinite(Dm[np.arange(len(jj)), jj]))
+                    pairs = [(ii_, jj[ii_]) for ii_ in ii]
+                else:
+                    pairs = list(zip(*np.nonzero(ok)))
+                cands, aligns = out[k]
+                for i, j in pairs:
+                    p, q = g0 + int(i), h0 + int(j)
+                    cands.append((float(D[i, j]), p, q))
+                    if T is not None:
+                        aligns[(p, q)] = alignment_from_pair(T[i, j], planes, params.align.up_axis)
+    return out
+
+
+def pair_candidates(
+    A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_used, *, n: int | None = None, max_cost_per_joint: float | None = None
+) -> tuple[list[tuple[float, int, int]], dict]:
+    """Candidate pairs (cost, p, q) of one ordered pair inside the given frame ranges.
+
+    ``rows`` are from_frame p and ``cols`` q = to_frame - 1 (inclusive ranges); ``n`` the splice
+    half-width the edge needs room for (default ``params.splice.n``); ``max_cost_per_joint`` the
+    threshold (default ``params.transitions.max_cost_per_joint``). Returns the candidates and the
+    floor alignment of each (by (p, q)) when alignment is on.
+    """
+    n = params.splice.n if n is None else int(n)
+    mc = params.transitions.max_cost_per_joint if max_cost_per_joint is None else max_cost_per_joint
+    return pair_search(A, va, ca, B, vb, cb, rows, cols, params, mask, J_used, [Query(n, mc, rows, cols)])[0]
 
 
 def find_transitions(
@@ -171,6 +332,8 @@ def find_transitions(
     *,
     progress=None,
     cancel=None,
+    extra=None,
+    pool: dict | None = None,
 ) -> list[Transition]:
     """Transitions between every ordered pair of motions.
 
@@ -187,16 +350,22 @@ def find_transitions(
     progress : callable(fraction), optional
     cancel : callable() -> bool, optional
         Checked between pairs; the caller raises.
+    extra : callable(a, b) -> list of Query, optional
+        More queries answered from the same DistMotion of each pair (the bridges' candidates);
+        their results go into ``pool[(a, b)]`` (a list of (candidates, alignments) per query).
+    pool : dict, optional
+        Receives the ``extra`` results.
 
     Returns
     -------
-    list of Transition, ordered by (source, target, p)
+    list of Transition, ordered by (source, target, p); each with ``n = params.splice.n``
     """
     tp = params.transitions
     n = params.splice.n
     M = len(joints)
     sep = int(round(tp.min_separation_s * params.fps))
     out: list[Transition] = []
+    ranges = motion_ranges(joints, valid, loops, joint_masks, params, n)
     pairs = [(a, b) for a in range(M) for b in range(M) if a != b]
     for k, (a, b) in enumerate(pairs):
         if cancel is not None and cancel():
@@ -206,18 +375,36 @@ def find_transitions(
         J_used = int(np.count_nonzero(mask))
         if J_used == 0:
             continue
-        if tp.playable_only:
-            rows, _ = playable_ranges(len(A), loops[a], n)
-            _, land = playable_ranges(len(B), loops[b], n)
-            cols = (land[0] - 1, land[1] - 1)  # q = to_frame - 1
+        rows = ranges[a][0]
+        land = ranges[b][1]
+        cols = (max(land[0] - 1, 0), min(land[1] - 1, len(B) - 2))  # q = to_frame - 1
+        queries = [Query(n, tp.max_cost_per_joint, rows, cols)]
+        more = list(extra(a, b)) if extra is not None else []
+        # the searched ranges hold every query's (bridges' wider splices need narrower ranges)
+        qr = (min([rows[0]] + [q.rows[0] for q in more]), max([rows[1]] + [q.rows[1] for q in more]))
+        qc = (min([cols[0]] + [q.cols[0] for q in more]), max([cols[1]] + [q.cols[1] for q in more]))
+        res = pair_search(A, valid[a], candidate[a], B, valid[b], candidate[b], qr, qc, params, mask, J_used, queries + more)
+        (cands, aligns) = res[0]
+        if pool is not None and more:
+            pool[(a, b)] = res[1:]
+        if tp.select == "latency":
+            taps = _tap_frames(len(A), loops[a], ranges[a][0], ranges[a][1], n)
+            chosen = _select_latency(cands, tp.max_per_pair, sep, len(A), loops[a], len(B), loops[b], n, n, taps)
         else:
-            rows, cols = (0, len(A) - 1), (0, len(B) - 2)
-        cols = (max(cols[0], 0), cols[1])
-        cands, aligns = _pair_candidates(A, valid[a], candidate[a], B, valid[b], candidate[b], rows, cols, params, mask, J_used)
-        for cost, p, q in sorted(_select(cands, tp.max_per_pair, sep), key=lambda c: c[1]):
-            out.append(Transition(a, b, p, q, cost, aligns.get((p, q))))
+            chosen = _select(cands, tp.max_per_pair, sep)
+        for cost, p, q in sorted(chosen, key=lambda c: c[1]):
+            out.append(Transition(a, b, p, q, cost, aligns.get((p, q)), n=n))
         if progress is not None:
             progress((k + 1) / len(pairs))
+    return out
+
+
+def motion_ranges(joints, valid, loops, joint_masks, params: GraphParams, n: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """``search_ranges`` of every motion for edges of half-width n."""
+    out = []
+    for i, (X, v) in enumerate(zip(joints, valid)):
+        cum = _cumulative_movement(X, v, joint_masks[i]) if loops[i] is None else None
+        out.append(search_ranges(len(X), loops[i], n, params, cumulative=cum))
     return out
 
 

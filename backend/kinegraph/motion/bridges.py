@@ -1,0 +1,361 @@
+"""Bridges: synthesized transitions that keep a motion graph strongly connected (not in the paper).
+
+The transition search (``transitions.py``) keeps only edges under the threshold, and on a real
+session some motions may still be unable to reach others: a visitor's tap would do nothing. After
+the search, while the playback model (``playback.py``) finds ordered pairs with no way between
+them, the builder takes the strongly connected components of "can reach" and adds one edge for a
+component that no other reaches (into it) or that reaches no other (out of it): the cheapest such
+edge over the same frame ranges the search uses, ignoring the threshold, with the frames where
+both takes stand still (the rest stances that begin and end real takes) first. Each addition
+removes a source or a sink of the component graph, so at most about twice the number of
+components are added.
+
+**Shortcuts.** A graph can be connected and still keep a visitor waiting: on some takes the
+exercise poses match no other motion under the threshold, and the only ways out of a loop are at
+the rest stance seconds after it. While the median or worst switch latency (over ordered pairs
+whose source has a loop: where an idle player spends its time) exceeds ``bridges.latency_median_s``
+or ``bridges.latency_worst_s``, ``add_shortcuts`` adds the bridge out of a loop that most shortens
+the waits of that loop's tap moments, among candidates above the threshold and under
+``bridges.shortcut_max_cost_per_joint``, as long as bridges stay within ``bridges.max_share`` of
+all transitions and each one improves the figures.
+
+A bridge joins poses that differ more than a transition's, so it is spliced over a longer blend:
+``bridges.blend_s`` (0.5 s: 2n = 14 frames at 30 fps), the same cubic splice (``splice.py``)
+through the n + 1 frames beyond on each side; its clouds are deformed as at every junction. It is
+marked ``synthesized`` and reported by ``health``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from kinegraph.motion.activity import active_part, joint_speed
+from kinegraph.motion.align import aligned_dist_motion, aligned_dist_motion_bounded, alignment_from_pair
+from kinegraph.motion.distance import dist_motion
+from kinegraph.motion.loops import Loop, splice_ready
+from kinegraph.motion.params import GraphParams
+from kinegraph.motion.playback import model_of
+from kinegraph.motion.transitions import Query, Transition, motion_ranges, pair_search
+
+__all__ = ["bridge_half_width", "rest_frames", "components", "bridge_queries", "add_bridges", "add_shortcuts"]
+
+
+def bridge_half_width(params: GraphParams) -> int:
+    """Splice half-width n of a bridge: floor(blend_s * fps / 2), at least ``splice.n``."""
+    return max(int(params.splice.n), int(math.floor(params.bridges.blend_s * params.fps / 2)))
+
+
+def rest_frames(joints: np.ndarray, valid: np.ndarray, fps: float, window: int, joint_mask: np.ndarray | None = None) -> np.ndarray:
+    """Frames where the person stands still: joint movement averaged over the DistMotion window
+    (2N frames) at most half the active part's mean movement per frame."""
+    s = joint_speed(joints, valid, joint_mask)
+    if len(s) == 0:
+        return np.zeros(0, dtype=bool)
+    a, b = active_part(s, fps)
+    level = float(s[a + 1 : b + 1].mean()) if b > a else float(s.mean())
+    w = max(1, 2 * int(window))
+    sm = np.convolve(s, np.ones(w) / w, mode="same")
+    return (sm <= 0.5 * level) & np.asarray(valid, dtype=bool)
+
+
+def components(reach: np.ndarray) -> list[list[int]]:
+    """Strongly connected components of a transitively closed reach matrix (sorted lists, in
+    order of their smallest member)."""
+    M = len(reach)
+    seen = np.zeros(M, dtype=bool)
+    out = []
+    for i in range(M):
+        if seen[i]:
+            continue
+        members = [j for j in range(M) if reach[i, j] and reach[j, i]] or [i]
+        for j in members:
+            seen[j] = True
+        out.append(sorted(set(members) | {i}))
+    return out
+
+
+def bridge_queries(joints, valid, loops, joint_masks, params: GraphParams):
+    """``find_transitions``'s ``extra``: per ordered pair out of a loop, the shortcut candidates
+    (above the threshold, up to ``bridges.shortcut_max_cost_per_joint``, leaving inside the loop),
+    answered from the same DistMotion as the transitions. None when there are no shortcuts."""
+    bp = params.bridges
+    if not bp.enabled or len(joints) < 2 or (bp.latency_median_s <= 0 and bp.latency_worst_s <= 0):
+        return None
+    n_b = bridge_half_width(params)
+    ranges = motion_ranges(joints, valid, loops, joint_masks, params, n_b)
+    thr = params.transitions.max_cost_per_joint
+
+    def queries(a: int, b: int) -> list[Query]:
+        lp = loops[a]
+        if lp is None:
+            return []
+        rows = (ranges[a][0][0], min(ranges[a][0][1], lp.end))
+        land = ranges[b][1]
+        cols = (max(land[0] - 1, 0), min(land[1] - 1, len(joints[b]) - 2))
+        return [Query(n_b, bp.shortcut_max_cost_per_joint, rows, cols, min_cost_per_joint=thr)]
+
+    return queries
+
+
+def _best_join(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J: int, n: int, rest_a, rest_b):
+    """The join candidate of one ordered pair: the least DistMotion among frames where both
+    takes stand still, else the least overall (cost, p, q, alignment), or None.
+
+    Searched by branch and bound on the lower bound of ``align.aligned_dist_motion_bounded``:
+    pairs are evaluated in order of their bound until the bound exceeds the best found.
+    """
+    N = params.window
+    ok_from, _ = splice_ready(va, n)
+    _, ok_to = splice_ready(vb, n)
+    (r0, r1), (c0, c1) = rows, cols
+    if r1 < r0 or c1 < c0:
+        return None
+    rowok = (ca & ok_from)[r0 : r1 + 1]
+    colok = np.zeros(len(vb), dtype=bool)
+    colok[:-1] = cb[:-1] & ok_to[1:]
+    colok = colok[c0 : c1 + 1]
+    if params.align.enabled:
+        _, LB, _, _ = aligned_dist_motion_bounded(A, va, B, vb, N, mask, rows, cols, limit=-1.0, up_axis=params.align.up_axis)
+    else:
+        LB = dist_motion(A, va, B, vb, N, mask, rows=(r0, r1 + 1), cols=(c0, c1 + 1)).astype(np.float64)
+    ok = np.isfinite(LB) & rowok[:, None] & colok[None, :]
+    cap = params.bridges.max_cost_per_joint * J
+    rest = ok & rest_a[r0 : r1 + 1, None] & rest_b[c0 + 1 : c1 + 2][None, :]  # to_frame = q + 1
+    for sel in (rest, ok):  # rest stances first
+        ii, jj = np.nonzero(sel)
+        if not len(ii):
+            continue
+        order = np.argsort(LB[ii, jj], kind="stable")
+        best = None
+        for k in order:
+            lb = LB[ii[k], jj[k]]
+            if lb > cap or (best is not None and lb >= best[0]):
+                break
+            p, q = r0 + int(ii[k]), c0 + int(jj[k])
+            if params.align.enabled:
+                D, T, planes = aligned_dist_motion(A, va, B, vb, N, mask, np.array([p]), np.array([q]), up_axis=params.align.up_axis)
+                c = float(D[0, 0])
+                al = alignment_from_pair(T[0, 0], planes, params.align.up_axis)
+            else:
+                c, al = float(lb), None
+            if c <= cap and (best is None or (c, p, q) < best[:3]):
+                best = (c, p, q, al)
+        if best is not None:
+            return best
+    return None
+
+
+def add_bridges(
+    joints: list[np.ndarray],
+    valid: list[np.ndarray],
+    candidate: list[np.ndarray],
+    loops: list[Loop | None],
+    transitions: list[Transition],
+    joint_masks: np.ndarray,
+    params: GraphParams,
+    *,
+    pool: dict | None = None,
+    cancel=None,
+) -> list[Transition]:
+    """The transitions with bridges added until every motion can reach every other (or no
+    candidate is left), sorted by (source, target, from_frame).
+
+    Parameters
+    ----------
+    joints, valid, candidate, loops, joint_masks, params
+        As for ``transitions.find_transitions``.
+    transitions : list of Transition
+        The search's result (not changed).
+    pool : dict, optional
+        ``find_transitions``'s pool filled with ``bridge_queries``; pairs missing from it are
+        searched here.
+    cancel : callable() -> bool, optional
+        Polled between additions; the caller raises.
+    """
+    M = len(joints)
+    trans = list(transitions)
+    if not params.bridges.enabled or M < 2:
+        return trans
+    n_b = bridge_half_width(params)
+    ranges = motion_ranges(joints, valid, loops, joint_masks, params, n_b)
+    rest = [rest_frames(X, v, params.fps, params.window, joint_masks[i]) for i, (X, v) in enumerate(zip(joints, valid))]
+    best_of: dict[tuple[int, int], tuple[tuple[int, float], Transition] | None] = {}
+
+    def best(a: int, b: int):
+        if (a, b) in best_of:
+            return best_of[(a, b)]
+        mask = joint_masks[a] & joint_masks[b]
+        J = int(np.count_nonzero(mask))
+        found = None
+        if J:
+            rows = ranges[a][0]
+            land = ranges[b][1]
+            cols = (max(land[0] - 1, 0), min(land[1] - 1, len(joints[b]) - 2))
+            bj = _best_join(joints[a], valid[a], candidate[a], joints[b], valid[b], candidate[b], rows, cols, params, mask, J, n_b,
+                            rest[a], rest[b])
+            if bj is not None:
+                c, p, q, al = bj
+                flag = 0 if rest[a][p] and rest[b][q + 1] else 1
+                found = ((flag, c / J), Transition(a, b, p, q, c, al, n=n_b, synthesized=True, purpose="join"))
+        best_of[(a, b)] = found
+        return found
+
+    n_frames = [len(X) for X in joints]
+    for _ in range(3 * M):
+        if cancel is not None and cancel():
+            break
+        R = model_of(n_frames, loops, trans, params.splice.n).reach()
+        if R.all():
+            break
+        comps = components(R)
+        comp_of = np.zeros(M, dtype=np.int64)
+        for ci, c in enumerate(comps):
+            comp_of[c] = ci
+        C = len(comps)
+        CR = np.array([[bool(R[comps[i][0], comps[j][0]]) for j in range(C)] for i in range(C)])
+        sinks = [i for i in range(C) if not any(CR[i, j] for j in range(C) if j != i)]
+        sources = [j for j in range(C) if not any(CR[i, j] for i in range(C) if i != j)]
+        options = []
+        for ci in sinks:
+            options += [best(a, b) for a in comps[ci] for b in range(M) if comp_of[b] != ci]
+        for cj in sources:
+            options += [best(a, b) for b in comps[cj] for a in range(M) if comp_of[a] != cj]
+        options = [o for o in options if o is not None]
+        if not options:
+            break
+        _, chosen = min(options, key=lambda o: (o[0], o[1].source, o[1].target))
+        trans.append(chosen)
+        best_of[(chosen.source, chosen.target)] = None  # one join per ordered pair
+    return sorted(trans, key=lambda t: (t.source, t.target, t.p))
+
+
+def _pair_excess(model, a: int, b: int, fps: float, med_target: float, worst_target: float) -> tuple[float, float, float]:
+    """How far the pair's median and worst waits to b's first frame exceed the targets (seconds;
+    a large number when b cannot be reached), and the two figures."""
+    _, frame, _ = model.tap_waits(a, b)
+    ok = np.isfinite(frame)
+    if not ok.any():
+        return 1e3, np.inf, np.inf
+    med, worst = float(np.median(frame[ok])) / fps, float(frame[ok].max()) / fps
+    exc = (max(0.0, med - med_target) if med_target > 0 else 0.0) + (max(0.0, worst - worst_target) if worst_target > 0 else 0.0)
+    return exc, med, worst
+
+
+def add_shortcuts(
+    joints: list[np.ndarray],
+    valid: list[np.ndarray],
+    candidate: list[np.ndarray],
+    loops: list[Loop | None],
+    transitions: list[Transition],
+    joint_masks: np.ndarray,
+    params: GraphParams,
+    *,
+    pool: dict | None = None,
+    cancel=None,
+) -> list[Transition]:
+    """The transitions with shortcut bridges added out of loops while the switch-latency targets
+    (``bridges.latency_median_s``, ``latency_worst_s``) are missed (module docstring); sorted by
+    (source, target, from_frame).
+
+    Each round takes the loop whose ordered pairs miss the targets most, and adds its candidate
+    that most shortens its tap moments' waits, if that lowers the graph's total excess.
+    """
+    bp = params.bridges
+    trans = list(transitions)
+    M = len(joints)
+    looped = [a for a in range(M) if loops[a] is not None]
+    queries = bridge_queries(joints, valid, loops, joint_masks, params)
+    if queries is None or not looped or (bp.latency_median_s <= 0 and bp.latency_worst_s <= 0):
+        return trans
+    fps = params.fps
+    n_b = bridge_half_width(params)
+    n_frames = [len(X) for X in joints]
+    sep = max(1, int(round(params.transitions.min_separation_s * fps)))
+    pool = {} if pool is None else pool
+    shortlist: dict[tuple[int, int], list[Transition]] = {}
+
+    def cands(a: int, c: int) -> list[Transition]:
+        if (a, c) in shortlist:
+            return shortlist[(a, c)]
+        mask = joint_masks[a] & joint_masks[c]
+        J = int(np.count_nonzero(mask))
+        out: list[Transition] = []
+        if J:
+            if (a, c) not in pool:
+                qs = queries(a, c)
+                pool[(a, c)] = pair_search(joints[a], valid[a], candidate[a], joints[c], valid[c], candidate[c], qs[0].rows,
+                                           qs[0].cols, params, mask, J, qs) if qs else [([], {})]
+            found, aligns = pool[(a, c)][0]
+            kept: list[tuple[float, int, int]] = []
+            for cost, p, q in sorted(found):
+                if all(abs(p - k[1]) >= sep for k in kept):
+                    kept.append((cost, p, q))
+                    if len(kept) == 6:
+                        break
+            out = [Transition(a, c, p, q, cost, aligns.get((p, q)), n=n_b, synthesized=True, purpose="shortcut") for cost, p, q in kept]
+        shortlist[(a, c)] = out
+        return out
+
+    def excess_of(model) -> tuple[float, dict[int, float]]:
+        per = {a: sum(_pair_excess(model, a, b, fps, bp.latency_median_s, bp.latency_worst_s)[0] for b in range(M) if b != a)
+               for a in looped}
+        return sum(per.values()), per
+
+    model = model_of(n_frames, loops, trans, params.splice.n)
+    total, per = excess_of(model)
+    tried: set[int] = set()
+    while total > 0:
+        if cancel is not None and cancel():
+            break
+        if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (len(trans) + 1):
+            break
+        todo = [a for a in looped if per[a] > 0 and a not in tried]
+        if not todo:
+            break
+        a = max(todo, key=lambda k: (per[k], -k))
+        # score a's candidates by how much they shorten its tap moments' waits (to the target's
+        # loop, what the player minimises), with the graph's routes onward
+        taps = model.taps(a)
+        f = np.array([x[0] for x in taps], dtype=np.int64)
+        r = np.array([x[1] for x in taps], dtype=np.float64)
+        old = {b: model.tap_waits(a, b)[0] for b in range(M) if b != a}
+        scored = []
+        for c in range(M):
+            if c == a:
+                continue
+            for t in cands(a, c):
+                n = t.half_width(params.splice.n)
+                land, span = (t.to_frame + n - 1 if n > 0 else t.to_frame), max(2 * n - 1, 0)
+                lead = model.waits(a, f, t.from_frame - n + 1) + r
+                onward = {}
+                for u in model.out[c]:
+                    onward[u] = model.wait(c, land, model.trans[u].entry)
+                gain = 0.0
+                for b, ob in old.items():
+                    if c == b:
+                        lb = loops[b]
+                        g = float(n) + (lb.start - t.to_frame if lb is not None and t.to_frame < lb.start else 0.0)
+                    else:
+                        gb = model.G(b)
+                        g = span + min((w + gb[u] for u, w in onward.items()), default=np.inf)
+                    if np.isfinite(g):
+                        new = np.minimum(ob, lead + g)
+                        gain += float(np.mean(np.where(np.isfinite(ob), ob - new, 10.0 * fps)))
+                if gain > 0:
+                    scored.append((-gain, t.cost, t.target, t.p, t))
+        scored.sort(key=lambda x: x[:4])
+        added = False
+        for *_, t in scored[:4]:  # the best few, judged on the figures themselves
+            trial = trans + [t]
+            tmodel = model_of(n_frames, loops, trial, params.splice.n)
+            ttotal, tper = excess_of(tmodel)
+            if ttotal < total - 1e-9:
+                trans, model, total, per = trial, tmodel, ttotal, tper
+                shortlist[(t.source, t.target)] = [x for x in shortlist[(t.source, t.target)] if x is not t]
+                added = True
+                break
+        if not added:
+            tried.add(a)
+    return sorted(trans, key=lambda t: (t.source, t.target, t.p))
