@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-__all__ = ["Alignment", "fit_alignment", "aligned_dist_motion"]
+__all__ = ["Alignment", "fit_alignment", "aligned_dist_motion", "aligned_dist_motion_band", "alignment_from_pair"]
 
 
 @dataclass(frozen=True)
@@ -188,6 +188,159 @@ def _aligned_kernel(A, va, B, vb, N, mask, rows, cols, ia, ib, out, ang, tx, tz)
             ang[r, c] = th
             tx[r, c] = ti
             tz[r, c] = tj
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _aligned_band_kernel(Ci, Cj, Cu, Wi, Wj, bad, N, lo, hi, chunks, out):  # pragma: no cover - numba
+    # Ci, Cj: floor coordinates of the used joints (F, J'); Cu: the vertical one; Wi, Wj: their
+    # sums over the window of each frame; bad[f]: untracked frames before f.
+    F, J = Ci.shape
+    L = hi - lo + 1
+    n = 2.0 * N * J
+    for c in numba.prange(chunks.shape[0]):
+        p0 = chunks[c, 0]
+        p1 = chunks[c, 1]
+        f0 = p0 + 1 - N  # frames f0 .. p1 - 1 + N hold the windows of rows p0 .. p1 - 1
+        m = p1 - p0 + 2 * N - 1
+        pc = np.zeros(m)
+        pd = np.zeros(m)
+        for p in range(p0, p1):
+            for l in range(L):
+                out[p, l] = np.inf
+        for l in range(L):
+            lag = lo + l
+            # raw cross and dot products of frame f with frame f + lag, summed over joints
+            for t in range(m):
+                f = f0 + t
+                g = f + lag
+                if f < 0 or g < 0 or f >= F or g >= F:
+                    continue
+                sc = 0.0
+                sd = 0.0
+                for jj in range(J):
+                    ai = Ci[f, jj]
+                    aj = Cj[f, jj]
+                    bi = Ci[g, jj]
+                    bj = Cj[g, jj]
+                    sc += bi * aj - bj * ai
+                    sd += bi * ai + bj * aj
+                pc[t] = sc
+                pd[t] = sd
+            for p in range(p0, p1):
+                q = p + lag
+                if p + 1 - N < 0 or p + N >= F or q + 1 - N < 0 or q + N >= F:
+                    continue
+                if bad[p + N + 1] - bad[p + 1 - N] != 0 or bad[q + N + 1] - bad[q + 1 - N] != 0:
+                    continue
+                mai = Wi[p] / n
+                maj = Wj[p] / n
+                mbi = Wi[q] / n
+                mbj = Wj[q] / n
+                sc = 0.0
+                sd = 0.0
+                for t in range(p - p0, p - p0 + 2 * N):
+                    sc += pc[t]
+                    sd += pd[t]
+                # centred sums: sum (b - mb)(a - ma) = sum b a - n mb ma
+                cr = sc - n * (mbi * maj - mbj * mai)
+                dt = sd - n * (mbi * mai + mbj * maj)
+                th = np.arctan2(cr, dt)
+                cs = np.cos(th)
+                sn = np.sin(th)
+                ti = mai - (cs * mbi - sn * mbj)
+                tj = maj - (sn * mbi + cs * mbj)
+                tot = 0.0
+                for k in range(1 - N, N + 1):
+                    for jj in range(J):
+                        bi = Ci[q + k, jj]
+                        bj = Cj[q + k, jj]
+                        di = Ci[p + k, jj] - (cs * bi - sn * bj + ti)
+                        dj = Cj[p + k, jj] - (sn * bi + cs * bj + tj)
+                        du = Cu[p + k, jj] - Cu[q + k, jj]
+                        tot += np.sqrt(di * di + dj * dj + du * du)
+                out[p, l] = tot / (2 * N)
+
+
+#: Rows per work item of the aligned band (the products of a lag are shared by 2N rows).
+_ALIGNED_ROWS = 256
+
+
+def aligned_dist_motion_band(
+    A: np.ndarray,
+    valid: np.ndarray | None,
+    N: int,
+    joint_mask: np.ndarray | None = None,
+    *,
+    min_lag: int,
+    max_lag: int,
+    up_axis: int = 1,
+) -> np.ndarray:
+    """Floor-aligned DistMotion of one motion against itself along the lags min_lag .. max_lag.
+
+    The band counterpart of ``aligned_dist_motion(A, valid, A, valid, N, mask, [p], [p + lag])``
+    (equal up to rounding, about 1e-12 relative): for each frame p and lag, the window at p + lag is
+    mapped onto the window at p by the closed-form floor transform, then compared. Time and
+    memory are linear in F (the self-loop search of motions that travel, ``loops.find_loop``).
+
+    Parameters
+    ----------
+    A : ndarray of shape (F, J, 3)
+    valid : ndarray of shape (F,), bool, or None (all valid)
+    N : int
+        Window half-width, >= 1.
+    joint_mask : ndarray of shape (J,), bool, optional
+        Joints that take part (default: all).
+    min_lag, max_lag : int
+        Lags q - p, inclusive, min_lag <= max_lag.
+    up_axis : int
+        Vertical axis (Kinect camera space: 1).
+
+    Returns
+    -------
+    ndarray of shape (F, max_lag - min_lag + 1), float64
+        ``D[p, l]`` = aligned DistMotion(p, p + min_lag + l), metres summed over joints; ``inf``
+        where undefined (a window leaves the motion or holds an untracked frame). The transform
+        of one entry is ``aligned_dist_motion`` of that pair.
+    """
+    X = np.ascontiguousarray(A, dtype=np.float64)
+    if X.ndim != 3 or X.shape[2] != 3:
+        raise ValueError(f"A must have shape (F, J, 3), got {X.shape}")
+    F, J = X.shape[:2]
+    v = np.ones(F, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+    if v.shape != (F,):
+        raise ValueError(f"valid must have shape ({F},), got {v.shape}")
+    mask = np.ones(J, dtype=bool) if joint_mask is None else np.ascontiguousarray(joint_mask, dtype=np.bool_)
+    if mask.shape != (J,):
+        raise ValueError(f"joint_mask must have shape ({J},), got {mask.shape}")
+    if int(N) < 1:
+        raise ValueError(f"window half-width N must be >= 1, got {N}")
+    lo, hi = int(min_lag), int(max_lag)
+    if lo > hi:
+        raise ValueError(f"min_lag={lo} must be <= max_lag={hi}")
+    out = np.empty((F, hi - lo + 1), dtype=np.float64)
+    if out.size == 0:
+        return out
+    if not mask.any():
+        out[:] = np.inf
+        return out
+    ia, ib = _plane(up_axis)
+    iu = 3 - ia - ib
+    N = int(N)
+    Y = X[:, mask]
+    Ci, Cj, Cu = (np.ascontiguousarray(Y[:, :, ax]) for ax in (ia, ib, iu))
+    # window sums of the per-frame coordinate sums, each added up directly (no running sum drift)
+    Wi, Wj = np.zeros(F), np.zeros(F)
+    si, sj = Ci.sum(axis=1), Cj.sum(axis=1)
+    for k in range(1 - N, N + 1):
+        lo_f, hi_f = max(0, -k), min(F, F - k)
+        Wi[lo_f:hi_f] += si[lo_f + k : hi_f + k]
+        Wj[lo_f:hi_f] += sj[lo_f + k : hi_f + k]
+    bad = np.concatenate(([0], np.cumsum(~v))).astype(np.int64)
+    edges = np.arange(0, F + _ALIGNED_ROWS, _ALIGNED_ROWS).clip(max=F)
+    chunks = np.ascontiguousarray(np.stack([edges[:-1], edges[1:]], axis=1)[edges[1:] > edges[:-1]], dtype=np.int64)
+    with numba.parallel_chunksize(1):
+        _aligned_band_kernel(Ci, Cj, Cu, Wi, Wj, bad, N, lo, hi, chunks, out)
+    return out
 
 
 def aligned_dist_motion(

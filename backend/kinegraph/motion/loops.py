@@ -16,6 +16,12 @@ rest phase. With the default parameters a candidate must also
 A loop also holds at most ``max_untracked_share`` untracked frames (the player shows them) and, in
 every preset, leaves room for its own splice.
 
+Motions that travel (walks): when the body's mean speed over the floor during the active part
+(``travel_velocity``) reaches ``loops.travel_min_speed``, the windows are compared after the floor
+transform of Kovar, Gleicher and Pighin (rotation about the up axis, translation on the floor;
+``align.aligned_dist_motion_band``), under the same rules, and the loop carries that transform
+(``Loop.alignment``). Every other motion is compared in place exactly as before.
+
 DistMotion along lags comes from ``distance.dist_motion_band`` (linear in F), in row chunks so
 that even an hour-long motion keeps a bounded band in memory.
 """
@@ -29,10 +35,11 @@ import numpy as np
 from scipy.ndimage import minimum_filter
 
 from kinegraph.motion.activity import Activity, analyse_activity
+from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_band, alignment_from_pair
 from kinegraph.motion.distance import dist_motion_band
 from kinegraph.motion.params import GraphParams
 
-__all__ = ["Loop", "LoopSearch", "find_loop", "splice_ready"]
+__all__ = ["Loop", "LoopSearch", "find_loop", "splice_ready", "travel_velocity"]
 
 #: Largest band (rows x lags) held at once, entries (float32: 4 bytes each).
 _BAND_BUDGET = 24_000_000
@@ -49,12 +56,20 @@ class Loop:
     p, q : int
         The matched pair, p < q.
     cost : float
-        DistMotion(p, q), metres summed over joints.
+        DistMotion(p, q), metres summed over joints (after the floor transform when
+        ``alignment`` is set).
+    alignment : Alignment or None
+        For a motion that travels: the floor transform that maps the frames shown after the
+        junction (the loop start side, frames p + 1 ...) into the coordinates of the frames shown
+        before it (... q), ``x' = R(angle) x + t``, as for a transition's target. A player that
+        keeps a placement matrix W sets ``W <- W @ alignment.matrix`` at each pass through the loop
+        junction, so a walk keeps walking forward. None: the loop plays in place.
     """
 
     p: int
     q: int
     cost: float
+    alignment: Alignment | None = None
 
     @property
     def start(self) -> int:
@@ -88,6 +103,11 @@ class LoopSearch:
         Pairs that passed every rule.
     reason : str
         Why there is no loop (empty when there is one).
+    travel_speed : float
+        Mean speed of the body over the floor during the active part, m/s (``travel_velocity``).
+    aligned : bool
+        True when the motion counts as traveling (``travel_speed >= loops.travel_min_speed``) and
+        the windows were compared after floor alignment.
     """
 
     loop: Loop | None
@@ -96,6 +116,8 @@ class LoopSearch:
     max_lag: int
     candidates: int
     reason: str = ""
+    travel_speed: float = 0.0
+    aligned: bool = False
 
 
 def splice_ready(valid: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -117,6 +139,61 @@ def splice_ready(valid: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     hi = f + 2 * n
     ok_to = (hi < F) & (bad[np.clip(hi + 1, 0, F)] - bad[f] == 0)
     return ok_from, ok_to
+
+
+#: Kinect v1 HipCenter, HipLeft, HipRight: the body's floor position when present
+_HIPS = (0, 12, 16)
+
+
+def travel_velocity(
+    joints: np.ndarray,
+    valid: np.ndarray,
+    span: tuple[int, int],
+    fps: float,
+    *,
+    joint_mask: np.ndarray | None = None,
+    up_axis: int = 1,
+) -> np.ndarray:
+    """Mean velocity of the body over the floor during ``span``, metres per second.
+
+    The body's floor position is the mean of the hip joints (Kinect v1 HipCenter, HipLeft,
+    HipRight, those present), or the centroid of the joints used when the skeleton has none; the
+    velocity is the least-squares slope of that position against time over the tracked frames
+    of ``span``. Joint jitter averages out of a slope, and a movement that goes and comes back (a
+    lunge, a sway, a step aside and back) has none, so an in-place exercise stays near 0; a walk
+    that crosses the floor has its walking speed.
+
+    Parameters
+    ----------
+    joints : ndarray of shape (F, J, 3)
+    valid : ndarray of shape (F,), bool
+    span : (first, last) frames, inclusive (the active part)
+    fps : float
+    joint_mask : ndarray of shape (J,), bool, optional
+    up_axis : int
+        Vertical axis (Kinect camera space: 1).
+
+    Returns
+    -------
+    ndarray of shape (2,)
+        Velocity along the two floor axes (``align`` order: z then x for y up); zeros when
+        fewer than two tracked frames lie in ``span``.
+    """
+    X = np.asarray(joints)
+    F, J = X.shape[:2]
+    mask = np.ones(J, dtype=bool) if joint_mask is None else np.asarray(joint_mask, dtype=bool)
+    a, b = max(0, int(span[0])), min(F - 1, int(span[1]))
+    ok = np.asarray(valid, dtype=bool)[a : b + 1]
+    if np.count_nonzero(ok) < 2 or not mask.any():
+        return np.zeros(2)
+    hips = [j for j in _HIPS if J == 20 and mask[j]]
+    use = np.asarray(hips) if hips else np.flatnonzero(mask)
+    ia, ib = [(1, 2), (2, 0), (0, 1)][up_axis]
+    seg = X[a : b + 1]
+    pos = np.stack([seg[:, use, ia].mean(axis=1, dtype=np.float64), seg[:, use, ib].mean(axis=1, dtype=np.float64)], axis=1)[ok]
+    t = np.flatnonzero(ok) / float(fps)
+    t = t - t.mean()
+    return (t @ (pos - pos.mean(axis=0))) / float(t @ t)
 
 
 def find_loop(
@@ -155,6 +232,9 @@ def find_loop(
     J_used = int(X.shape[1] if joint_mask is None else np.count_nonzero(joint_mask))
     max_period = int(min(F - 1, round(lp.max_period_s * fps)))
     act = analyse_activity(X, v, fps, joint_mask=joint_mask, min_period=max(2, N), max_period=max(max_period, 3))
+    up = params.align.up_axis
+    travel = float(np.linalg.norm(travel_velocity(X, v, act.active, fps, joint_mask=joint_mask, up_axis=up)))
+    aligned = travel >= lp.travel_min_speed  # never with the paper's inf
 
     # a loop must leave room for its own splice: out-frames q-n+1..q after in-frames p+1..p+n
     min_lag = max(int(math.ceil(lp.min_length_s * fps)), 2 * n + 2, 2)
@@ -162,12 +242,14 @@ def find_loop(
         min_lag = max(min_lag, int(math.ceil(lp.min_period_fraction * act.period)))
     max_lag = F - 1 if math.isinf(lp.max_length_s) else int(min(F - 1, math.floor(lp.max_length_s * fps)))
     if J_used == 0 or not cand.any():
-        return LoopSearch(None, act, min_lag, max_lag, 0, "the motion has no tracked frame (or no joint) that could end a loop")
+        return LoopSearch(None, act, min_lag, max_lag, 0, "the motion has no tracked frame (or no joint) that could end a loop", travel, aligned)
     if max_lag < min_lag:
-        return LoopSearch(None, act, min_lag, max_lag, 0, f"the motion ({F} frames) is shorter than the shortest loop allowed ({min_lag} frames)")
+        return LoopSearch(None, act, min_lag, max_lag, 0, f"the motion ({F} frames) is shorter than the shortest loop allowed ({min_lag} frames)",
+                          travel, aligned)
 
     if lp.activity_fraction > 0 and act.active_level <= 1e-9:
-        return LoopSearch(None, act, min_lag, max_lag, 0, "no frame pair qualifies: the motion does not move, and a loop must hold movement")
+        return LoopSearch(None, act, min_lag, max_lag, 0, "no frame pair qualifies: the motion does not move, and a loop must hold movement",
+                          travel, aligned)
     ok_from, ok_to = splice_ready(v, n)
     rowok = cand.copy()
     rowok[:-1] &= ok_to[1:]  # loop start p + 1 opens the junction's far side
@@ -187,8 +269,9 @@ def find_loop(
     r = N if lp.require_local_minimum else 0
 
     L = max_lag - min_lag + 1
-    chunk = max(_MIN_CHUNK, _BAND_BUDGET // max(L, 1) - L)
-    if (min(F, chunk) + L) * L > 2 * _BAND_BUDGET:
+    budget = _BAND_BUDGET // 2 if aligned else _BAND_BUDGET  # the aligned band is float64
+    chunk = max(_MIN_CHUNK, budget // max(L, 1) - L)
+    if (min(F, chunk) + L) * L > 2 * budget:
         raise ValueError(
             f"searching loops of up to {max_lag} frames in a {F}-frame motion would hold a band of "
             f"{L} lags x {F} rows; set loops.max_length_s (now {lp.max_length_s}) to bound the loop length"
@@ -203,9 +286,12 @@ def find_loop(
         s0 = max(0, p0 - r - N)
         s1 = min(F, p1 + r + max_lag + N + 1)
         lag_lo, lag_hi = max(1, min_lag - r), max_lag + r
-        band = dist_motion_band(X[s0:s1], v[s0:s1], N, joint_mask, min_lag=lag_lo, max_lag=lag_hi)
+        if aligned:
+            band = aligned_dist_motion_band(X[s0:s1], v[s0:s1], N, joint_mask, min_lag=lag_lo, max_lag=lag_hi, up_axis=up)
+        else:
+            band = dist_motion_band(X[s0:s1], v[s0:s1], N, joint_mask, min_lag=lag_lo, max_lag=lag_hi)
         g0, g1 = max(0, p0 - r), min(F, p1 + r)
-        D = band[g0 - s0 : g1 - s0]  # float32, as the kernel returns it
+        D = band[g0 - s0 : g1 - s0]  # float32 in place (as the kernel returns it), float64 aligned
         if r:
             is_min = (minimum_filter(D, size=2 * r + 1, mode="constant", cval=np.inf) >= D) & np.isfinite(D)
         else:
@@ -234,12 +320,19 @@ def find_loop(
         if score[k] < best[0]:
             best = (float(score[k]), int(P_[k]), int(Q_[k]), float(Dc[ii[k], jj[k]]))
     if best[1] < 0:
-        why = _no_loop_reason(lp, act, min_lag, max_lag)
-        return LoopSearch(None, act, min_lag, max_lag, 0, why)
-    return LoopSearch(Loop(best[1], best[2], best[3]), act, min_lag, max_lag, count)
+        why = _no_loop_reason(lp, act, min_lag, max_lag, travel if aligned else None)
+        return LoopSearch(None, act, min_lag, max_lag, 0, why, travel, aligned)
+    p, q = best[1], best[2]
+    alignment = None
+    if aligned:
+        # the transform of the window at p (shown after the junction) onto the window at q
+        mask = np.ones(X.shape[1], dtype=bool) if joint_mask is None else np.asarray(joint_mask, dtype=bool)
+        _, T, planes = aligned_dist_motion(X, v, X, v, N, mask, np.array([q]), np.array([p]), up_axis=up)
+        alignment = alignment_from_pair(T[0, 0], planes, up)
+    return LoopSearch(Loop(p, q, best[3], alignment), act, min_lag, max_lag, count, "", travel, aligned)
 
 
-def _no_loop_reason(lp, act: Activity, min_lag: int, max_lag: int) -> str:
+def _no_loop_reason(lp, act: Activity, min_lag: int, max_lag: int, travel: float | None = None) -> str:
     parts = [f"no frame pair {min_lag}..{max_lag} frames apart passed every rule"]
     if lp.require_local_minimum:
         parts.append("local minimum of DistMotion")
@@ -249,4 +342,7 @@ def _no_loop_reason(lp, act: Activity, min_lag: int, max_lag: int) -> str:
         parts.append(f"movement >= {lp.activity_fraction} x the active part's")
     if lp.within_active_part:
         parts.append(f"inside the active part (frames {act.active[0]}..{act.active[1]})")
-    return parts[0] + (": " + ", ".join(parts[1:]) if len(parts) > 1 else "")
+    why = parts[0] + (": " + ", ".join(parts[1:]) if len(parts) > 1 else "")
+    if travel is not None:
+        why += f" (windows compared after floor alignment: the motion travels at {travel:.2f} m/s)"
+    return why
