@@ -401,3 +401,211 @@ def alignment_from_pair(T: np.ndarray, planes: tuple[int, int], up_axis: int = 1
     t[planes[0]] = float(T[1])
     t[planes[1]] = float(T[2])
     return Alignment(float(T[0]), (t[0], t[1], t[2]), up_axis)
+
+
+# ---------------------------------------------------------------------------- search kernels
+# The transition search compares every frame pair of two motions' ranges. Along one diagonal
+# (q - p fixed) the per-frame cross and dot products of the closed-form transform are shared by 2N
+# consecutive pairs. And two lower bounds of the aligned distance that no floor transform can
+# change are shared the same way, so pairs whose bound exceeds the largest cost any query keeps
+# are never evaluated exactly:
+# - the vertical part: sum_j |du_j| <= sum_j ||e_j|| (the transform has no vertical part);
+# - the body's shape: for joints j, k of one frame, ||e_j|| + ||e_k|| >= | ||a_j - a_k|| -
+#   ||b_j - b_k|| | (a rotation and a translation keep distances), so over a set P of joint pairs
+#   in which no joint appears more than c times, sum_j ||e_j|| >= (1 / c) sum_P |d_a - d_b|
+#   (P: a cycle through the joints, c = 2).
+
+
+@numba.njit(cache=True, nogil=True, parallel=True, fastmath={"reassoc", "contract", "nsz"})
+def _aligned_rect_kernel(Ai, Aj, Au, Bi, Bj, Bu, SA, SB, inv_c, WAi, WAj, WBi, WBj, badA, badB, N, r0, r1, c0, c1, limit,
+                         out, lb, want_lb):  # pragma: no cover - numba
+    Fa, J = Ai.shape
+    Fb = Bi.shape[0]
+    P = SA.shape[1]
+    n = 2.0 * N * J
+    d_lo = c0 - r1
+    d_hi = c1 - r0
+    for di_ in numba.prange(d_hi - d_lo + 1):
+        delta = d_lo + di_
+        p_lo = max(r0, c0 - delta)
+        p_hi = min(r1, c1 - delta)
+        if p_hi < p_lo:
+            continue
+        f0 = p_lo + 1 - N
+        m = p_hi - p_lo + 2 * N
+        pv = np.zeros(m)
+        for t in range(m):  # the bound of each frame pair along the diagonal
+            f = f0 + t
+            g = f + delta
+            if f < 0 or g < 0 or f >= Fa or g >= Fb:
+                continue
+            sv = 0.0
+            for jj in range(J):
+                sv += abs(Au[f, jj] - Bu[g, jj])
+            ss = 0.0
+            for k in range(P):
+                ss += abs(SA[f, k] - SB[g, k])
+            ss *= inv_c
+            pv[t] = sv if sv > ss else ss
+        for p in range(p_lo, p_hi + 1):
+            q = p + delta
+            r = p - r0
+            c = q - c0
+            out[r, c] = np.inf
+            if want_lb:
+                lb[r, c] = np.inf
+            if p + 1 - N < 0 or p + N >= Fa or q + 1 - N < 0 or q + N >= Fb:
+                continue
+            if badA[p + N + 1] - badA[p + 1 - N] != 0 or badB[q + N + 1] - badB[q + 1 - N] != 0:
+                continue
+            sv = 0.0
+            for t in range(p - p_lo, p - p_lo + 2 * N):
+                sv += pv[t]
+            bound = sv / (2 * N)
+            if want_lb:
+                lb[r, c] = bound
+            if bound > limit:
+                continue
+            # the closed-form transform of this pair's windows (as _aligned_kernel)
+            sc = 0.0
+            sd = 0.0
+            for k in range(1 - N, N + 1):
+                for jj in range(J):
+                    ai = Ai[p + k, jj]
+                    aj = Aj[p + k, jj]
+                    bi = Bi[q + k, jj]
+                    bj = Bj[q + k, jj]
+                    sc += bi * aj - bj * ai
+                    sd += bi * ai + bj * aj
+            mai = WAi[p] / n
+            maj = WAj[p] / n
+            mbi = WBi[q] / n
+            mbj = WBj[q] / n
+            cr = sc - n * (mbi * maj - mbj * mai)
+            dt = sd - n * (mbi * mai + mbj * maj)
+            th = np.arctan2(cr, dt)
+            cs = np.cos(th)
+            sn = np.sin(th)
+            ti = mai - (cs * mbi - sn * mbj)
+            tj = maj - (sn * mbi + cs * mbj)
+            tot = 0.0
+            cap = limit * (2 * N)
+            for k in range(1 - N, N + 1):
+                for jj in range(J):
+                    bi = Bi[q + k, jj]
+                    bj = Bj[q + k, jj]
+                    ddi = Ai[p + k, jj] - (cs * bi - sn * bj + ti)
+                    ddj = Aj[p + k, jj] - (sn * bi + cs * bj + tj)
+                    du = Au[p + k, jj] - Bu[q + k, jj]
+                    tot += np.sqrt(ddi * ddi + ddj * ddj + du * du)
+                if tot > cap:  # already above the limit: leave it unevaluated (+inf)
+                    break
+            if tot > cap:
+                continue
+            out[r, c] = tot / (2 * N)
+
+
+def _window_sums(C: np.ndarray, N: int) -> np.ndarray:
+    """Per frame f: the sum of C's rows f + 1 - N .. f + N (frames outside count as 0)."""
+    F = len(C)
+    s = C.sum(axis=1)
+    W = np.zeros(F)
+    for k in range(1 - N, N + 1):
+        lo_f, hi_f = max(0, -k), min(F, F - k)
+        W[lo_f:hi_f] += s[lo_f + k : hi_f + k]
+    return W
+
+
+#: A cycle through the 20 Kinect v1 joints that alternates between far-apart body parts (head,
+#: feet, hands, knees, elbows, hips, shoulders): each joint is in two of its 20 pairs, so the shape
+#: bound is half the sum over them, as tight on average as the bound over all 190 pairs (each
+#: joint in 19) at a tenth of the work.
+_SHAPE_CYCLE = (3, 15, 11, 13, 9, 19, 7, 17, 5, 0, 10, 14, 6, 18, 2, 12, 8, 16, 4, 1)
+
+
+def _shape_pairs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Joint pairs for the shape bound among the joints used (indices into the used joints), and
+    1 / c with c the most pairs any joint is in."""
+    used = np.flatnonzero(mask)
+    J = len(used)
+    if J < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), 0.0
+    pos = {int(j): i for i, j in enumerate(used)}
+    order = [pos[j] for j in _SHAPE_CYCLE if j in pos] if len(mask) == 20 else []
+    order += [i for i in range(J) if i not in order]  # other joint sets: their own order
+    if J == 2:
+        return np.array([order[0]]), np.array([order[1]]), 1.0
+    jj = np.array(order)
+    return jj, np.roll(jj, -1), 0.5
+
+
+def aligned_dist_motion_bounded(
+    A: np.ndarray,
+    valid_a: np.ndarray,
+    B: np.ndarray,
+    valid_b: np.ndarray,
+    N: int,
+    joint_mask: np.ndarray,
+    rows: tuple[int, int],
+    cols: tuple[int, int],
+    *,
+    limit: float = np.inf,
+    bound: bool = False,
+    up_axis: int = 1,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """``aligned_dist_motion`` over the frame ranges rows x cols, skipping pairs above ``limit``.
+
+    Parameters
+    ----------
+    A, valid_a, B, valid_b, N, joint_mask, up_axis
+        As for ``aligned_dist_motion``.
+    rows, cols : (int, int)
+        Inclusive ranges of source frames p and target frames q.
+    limit : float
+        Pairs whose lower bound (vertical part, body shape; see above) exceeds this, metres
+        summed over joints, and pairs found above it while summing, are not evaluated: D is +inf
+        there (their value is above ``limit``).
+    bound : bool
+        Also return the lower bound of every pair.
+
+    Returns
+    -------
+    D : ndarray of shape (R, C), float64
+        Aligned DistMotion where at most ``limit`` (equal to ``aligned_dist_motion`` up to
+        rounding), +inf elsewhere (undefined windows included). The transform of an entry is
+        ``aligned_dist_motion`` of that pair.
+    LB : ndarray of shape (R, C), float64, or None
+        With ``bound``: the lower bound of every pair (+inf where undefined); D >= LB.
+    """
+    ia, ib = _plane(up_axis)
+    iu = 3 - ia - ib
+    (r0, r1), (c0, c1) = (int(rows[0]), int(rows[1])), (int(cols[0]), int(cols[1]))
+    R, C = max(0, r1 - r0 + 1), max(0, c1 - c0 + 1)
+    D = np.empty((R, C))
+    LB = np.empty((R, C)) if bound else np.empty((1, 1))
+    mask = np.asarray(joint_mask, dtype=bool)
+    if not (R and C and mask.any()):
+        D[:] = np.inf
+        LB[:] = np.inf
+        return D, (LB if bound else None)
+    X = np.asarray(A, dtype=np.float64)[:, mask]
+    Y = np.asarray(B, dtype=np.float64)[:, mask]
+    Ai, Aj, Au = (np.ascontiguousarray(X[:, :, ax]) for ax in (ia, ib, iu))
+    Bi, Bj, Bu = (np.ascontiguousarray(Y[:, :, ax]) for ax in (ia, ib, iu))
+    jj, kk, inv_c = _shape_pairs(mask)
+    SA = np.ascontiguousarray(np.linalg.norm(X[:, jj] - X[:, kk], axis=2))
+    SB = np.ascontiguousarray(np.linalg.norm(Y[:, jj] - Y[:, kk], axis=2))
+    badA = np.concatenate(([0], np.cumsum(~np.asarray(valid_a, dtype=bool)))).astype(np.int64)
+    badB = np.concatenate(([0], np.cumsum(~np.asarray(valid_b, dtype=bool)))).astype(np.int64)
+    _aligned_rect_kernel(Ai, Aj, Au, Bi, Bj, Bu, SA, SB, inv_c, _window_sums(Ai, N), _window_sums(Aj, N), _window_sums(Bi, N),
+                         _window_sums(Bj, N), badA, badB, int(N), r0, r1, c0, c1, float(limit), D, LB, bool(bound))
+    return D, (LB if bound else None)
+
+
+def pair_alignment(A: np.ndarray, valid_a: np.ndarray, B: np.ndarray, valid_b: np.ndarray, N: int, joint_mask: np.ndarray,
+                   p: int, q: int, *, up_axis: int = 1) -> tuple[float, Alignment | None]:
+    """Aligned DistMotion of one frame pair and its floor transform (+inf, None where undefined)."""
+    D, T, planes = aligned_dist_motion(A, valid_a, B, valid_b, N, joint_mask, np.array([p]), np.array([q]), up_axis=up_axis)
+    if not np.isfinite(D[0, 0]):
+        return np.inf, None
+    return float(D[0, 0]), alignment_from_pair(T[0, 0], planes, up_axis)

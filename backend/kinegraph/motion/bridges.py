@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from kinegraph.motion.activity import active_part, joint_speed
-from kinegraph.motion.align import aligned_dist_motion, aligned_dist_motion_bounded, alignment_from_pair
+from kinegraph.motion.align import aligned_dist_motion_bounded, pair_alignment
 from kinegraph.motion.distance import dist_motion
 from kinegraph.motion.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
@@ -77,9 +77,9 @@ def components(reach: np.ndarray) -> list[list[int]]:
 
 
 def bridge_queries(joints, valid, loops, joint_masks, params: GraphParams):
-    """``find_transitions``'s ``extra``: per ordered pair out of a loop, the shortcut candidates
-    (above the threshold, up to ``bridges.shortcut_max_cost_per_joint``, leaving inside the loop),
-    answered from the same DistMotion as the transitions. None when there are no shortcuts."""
+    """Per ordered pair out of a loop, the query of its shortcut candidates (above the threshold,
+    up to ``bridges.shortcut_max_cost_per_joint``, leaving inside the loop); searched only for the
+    loops ``add_shortcuts`` works on. None when there are no shortcuts."""
     bp = params.bridges
     if not bp.enabled or len(joints) < 2 or (bp.latency_median_s <= 0 and bp.latency_worst_s <= 0):
         return None
@@ -117,7 +117,7 @@ def _best_join(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J: i
     colok[:-1] = cb[:-1] & ok_to[1:]
     colok = colok[c0 : c1 + 1]
     if params.align.enabled:
-        _, LB, _, _ = aligned_dist_motion_bounded(A, va, B, vb, N, mask, rows, cols, limit=-1.0, up_axis=params.align.up_axis)
+        _, LB = aligned_dist_motion_bounded(A, va, B, vb, N, mask, rows, cols, limit=-1.0, bound=True, up_axis=params.align.up_axis)
     else:
         LB = dist_motion(A, va, B, vb, N, mask, rows=(r0, r1 + 1), cols=(c0, c1 + 1)).astype(np.float64)
     ok = np.isfinite(LB) & rowok[:, None] & colok[None, :]
@@ -135,9 +135,7 @@ def _best_join(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J: i
                 break
             p, q = r0 + int(ii[k]), c0 + int(jj[k])
             if params.align.enabled:
-                D, T, planes = aligned_dist_motion(A, va, B, vb, N, mask, np.array([p]), np.array([q]), up_axis=params.align.up_axis)
-                c = float(D[0, 0])
-                al = alignment_from_pair(T[0, 0], planes, params.align.up_axis)
+                c, al = pair_alignment(A, va, B, vb, N, mask, p, q, up_axis=params.align.up_axis)
             else:
                 c, al = float(lb), None
             if c <= cap and (best is None or (c, p, q) < best[:3]):
@@ -156,7 +154,6 @@ def add_bridges(
     joint_masks: np.ndarray,
     params: GraphParams,
     *,
-    pool: dict | None = None,
     cancel=None,
 ) -> list[Transition]:
     """The transitions with bridges added until every motion can reach every other (or no
@@ -168,9 +165,6 @@ def add_bridges(
         As for ``transitions.find_transitions``.
     transitions : list of Transition
         The search's result (not changed).
-    pool : dict, optional
-        ``find_transitions``'s pool filled with ``bridge_queries``; pairs missing from it are
-        searched here.
     cancel : callable() -> bool, optional
         Polled between additions; the caller raises.
     """
@@ -252,7 +246,6 @@ def add_shortcuts(
     joint_masks: np.ndarray,
     params: GraphParams,
     *,
-    pool: dict | None = None,
     cancel=None,
 ) -> list[Transition]:
     """The transitions with shortcut bridges added out of loops while the switch-latency targets
@@ -273,7 +266,7 @@ def add_shortcuts(
     n_b = bridge_half_width(params)
     n_frames = [len(X) for X in joints]
     sep = max(1, int(round(params.transitions.min_separation_s * fps)))
-    pool = {} if pool is None else pool
+    pool: dict = {}
     shortlist: dict[tuple[int, int], list[Transition]] = {}
 
     def cands(a: int, c: int) -> list[Transition]:

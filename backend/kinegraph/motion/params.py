@@ -31,6 +31,7 @@ __all__ = [
     "TransitionParams",
     "SpliceParams",
     "AlignParams",
+    "BridgeParams",
     "GraphParams",
     "preset",
     "PRESETS",
@@ -64,6 +65,10 @@ class LoopParams:
     max_untracked_share: float = 1.0
     #: longest period searched when estimating the movement's period, seconds
     max_period_s: float = 10.0
+    #: a motion whose body moves over the floor at least this fast during its active part (mean speed
+    #: of the hips, m/s) travels: its loop windows are compared after floor alignment and the loop
+    #: carries that transform (paper: inf = never, frames are compared in place)
+    travel_min_speed: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -78,8 +83,44 @@ class TransitionParams:
     require_local_minimum: bool = False
     #: least distance in source frames between two transitions of the same pair, seconds
     min_separation_s: float = 0.5
-    #: source frame within the source loop and target frame within the target loop (paper: False, all frames)
+    #: only frames the playback model can play (docs/graph-json.md "Playback"): leave from the source
+    #: loop onward, land where playing forward leads into the target loop (paper: False, all frames)
     playable_only: bool = False
+    #: with playable_only: how far past a loop's end a transition may leave, seconds (0: inside the loop)
+    leave_after_loop_s: float = 0.0
+    #: with playable_only: how far before a loop's start a transition may land, seconds (0: inside the loop)
+    land_before_loop_s: float = 0.0
+    #: with playable_only, into a motion without a loop: land while at least 1 - this share of its
+    #: movement (cumulative joint speed) is still ahead (1: anywhere)
+    oneshot_land_share: float = 1.0
+    #: with playable_only, out of a motion without a loop: leave once this share of its movement has
+    #: been shown (0: anywhere)
+    oneshot_leave_share: float = 0.0
+    #: how a pair's transitions are chosen among its candidates: "cost" (the cheapest separated local
+    #: minima; paper: the single cheapest) or "latency" (greedily those that most shorten the wait of a
+    #: tap at a random moment of the source's playing for the target, ties by cost)
+    select: str = "cost"
+
+
+@dataclass(frozen=True)
+class BridgeParams:
+    """Bridges: synthesized transitions that keep the graph strongly connected (not in the paper)."""
+
+    #: join motions that cannot reach one another by the cheapest transitions above the threshold (paper: False)
+    enabled: bool = False
+    #: blend of a bridge's splice, seconds: 2n frames with n = floor(blend_s * fps / 2), at least splice.n
+    blend_s: float = 0.5
+    #: no bridge dearer than this DistMotion per joint, metres (inf: always join)
+    max_cost_per_joint: float = math.inf
+    #: shortcuts: while the median switch latency over ordered pairs (sources with a loop) exceeds
+    #: this, add bridges out of loops that shorten it most, seconds (0: bridges only to connect)
+    latency_median_s: float = 0.0
+    #: ... or while the worst switch latency exceeds this, seconds (0: no limit)
+    latency_worst_s: float = 0.0
+    #: no shortcut dearer than this DistMotion per joint, metres
+    shortcut_max_cost_per_joint: float = 0.16
+    #: bridges (shortcuts and joins) at most this share of all transitions; joins are always made
+    max_share: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -114,6 +155,7 @@ class GraphParams:
     window: int = 5
     loops: LoopParams = field(default_factory=LoopParams)
     transitions: TransitionParams = field(default_factory=TransitionParams)
+    bridges: BridgeParams = field(default_factory=BridgeParams)
     splice: SpliceParams = field(default_factory=SpliceParams)
     align: AlignParams = field(default_factory=AlignParams)
     #: cloud/skeleton fit error and exemplar repair (paper 4.4; fitting.RepairParams)
@@ -152,6 +194,8 @@ def check_params(p: GraphParams) -> None:
         bad("loops.max_untracked_share", f"must be in [0, 1], got {lp.max_untracked_share}")
     if not (0 < lp.max_period_s <= 120):
         bad("loops.max_period_s", f"must be in (0, 120] seconds, got {lp.max_period_s}")
+    if not lp.travel_min_speed > 0:  # NaN fails too; inf = never align a loop (the paper)
+        bad("loops.travel_min_speed", f"must be > 0 metres per second (inf = never), got {lp.travel_min_speed}")
     tp = p.transitions
     if not tp.max_cost_per_joint > 0:
         bad("transitions.max_cost_per_joint", f"must be > 0 metres, got {tp.max_cost_per_joint}")
@@ -159,6 +203,29 @@ def check_params(p: GraphParams) -> None:
         bad("transitions.max_per_pair", f"must be 1..100, got {tp.max_per_pair}")
     if not (0 <= tp.min_separation_s < math.inf):  # NaN and inf fail too (frame counts are whole numbers)
         bad("transitions.min_separation_s", f"must be a finite number >= 0 seconds, got {tp.min_separation_s}")
+    if tp.select not in ("cost", "latency"):
+        bad("transitions.select", f"must be 'cost' or 'latency', got {tp.select!r}")
+    for name in ("leave_after_loop_s", "land_before_loop_s"):
+        v = getattr(tp, name)
+        if not (0 <= v < math.inf):
+            bad(f"transitions.{name}", f"must be a finite number >= 0 seconds, got {v}")
+    for name in ("oneshot_land_share", "oneshot_leave_share"):
+        v = getattr(tp, name)
+        if not (0 <= v <= 1):
+            bad(f"transitions.{name}", f"must be in [0, 1], got {v}")
+    bp = p.bridges
+    if not (0 < bp.blend_s <= 5):
+        bad("bridges.blend_s", f"must be in (0, 5] seconds, got {bp.blend_s}")
+    if not bp.max_cost_per_joint > 0:
+        bad("bridges.max_cost_per_joint", f"must be > 0 metres, got {bp.max_cost_per_joint}")
+    for name in ("latency_median_s", "latency_worst_s"):
+        v = getattr(bp, name)
+        if not (0 <= v < math.inf):
+            bad(f"bridges.{name}", f"must be a finite number >= 0 seconds (0 = off), got {v}")
+    if not bp.shortcut_max_cost_per_joint > 0:
+        bad("bridges.shortcut_max_cost_per_joint", f"must be > 0 metres, got {bp.shortcut_max_cost_per_joint}")
+    if not (0 <= bp.max_share <= 1):
+        bad("bridges.max_share", f"must be in [0, 1], got {bp.max_share}")
     sp = p.splice
     if not (0 <= sp.n <= 30):
         bad("splice.n", f"must be 0..30 frames (0 = no splicing), got {sp.n}")
@@ -185,6 +252,10 @@ def _default() -> GraphParams:
             within_active_part=True,
             max_cost_per_joint=0.08,
             max_untracked_share=0.05,
+            # walking, even slowly, is 0.4 m/s and more; a body that stays in place has no mean floor
+            # speed beyond a shift of its hips that stays (at most 1.5 d / T for a shift d during an
+            # active part of T seconds: 0.3 m over 2 s gives 0.22 m/s)
+            travel_min_speed=0.3,
         ),
         transitions=TransitionParams(
             max_cost_per_joint=0.08,
@@ -192,9 +263,15 @@ def _default() -> GraphParams:
             require_local_minimum=True,
             min_separation_s=0.5,
             playable_only=True,
+            leave_after_loop_s=4.0,
+            land_before_loop_s=4.0,
+            oneshot_land_share=0.5,
+            oneshot_leave_share=0.9,
+            select="latency",
         ),
+        bridges=BridgeParams(enabled=True, blend_s=0.5, latency_median_s=1.0, latency_worst_s=4.0),
         splice=SpliceParams(n=2, kind="cubic"),
-        align=AlignParams(enabled=False),
+        align=AlignParams(enabled=True),
         # nearest bone segment and a threshold relative to the motion's median fit: the paper's
         # 0.1 m to the nearest joint flags every frame of real MSR Action3D depth (docs/clouds.md)
         # and short glitches are bridged by interpolating the good neighbours (exemplars of other

@@ -6,11 +6,14 @@
 2. candidates  - per motion, frames allowed as loop/transition ends: valid and not ``excluded``
                  (the repair stage passes the frames whose fit error stayed too high);
 3. loops       - one self-loop per motion (``loops.find_loop``);
-4. transitions - edges between every ordered pair (``transitions.find_transitions``);
+4. transitions - edges between every ordered pair (``transitions.find_transitions``), then the
+                 bridges that keep the graph strongly connected (``bridges.add_bridges``);
 5. splices     - the 2n spliced frames of every junction (``splice.make_splice``); each records the
                  captured frame (motion, frame) it replaces, for the cloud deformation stage;
 6. quality     - seam jerk per edge, switch latency per pair, reachability;
-7. health      - reachability, dead ends, unreachable motions, warnings.
+7. health      - reachability, dead ends, unreachable motions, bridges, warnings.
+
+Latency and health follow the playback model (``playback.py``, docs/graph-json.md "Playback").
 
 The result is a ``GraphResult``; ``to_json()`` is graph.json (docs/graph-json.md), ``save(dir)``
 writes graph.json, the spliced frames and the prepared skeletons, ``load(dir)`` reads them
@@ -33,6 +36,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from kinegraph.motion.align import Alignment
+from kinegraph.motion.bridges import add_bridges, add_shortcuts
 from kinegraph.motion.cloud_metrics import cloud_quality
 from kinegraph.motion.deform import SplicedClouds, deform_splices
 from kinegraph.motion.edit_checks import check_edits, loop_ends
@@ -42,9 +46,10 @@ from kinegraph.motion.health import Health, graph_health
 from kinegraph.motion.joints import KINECT_V1_NAMES
 from kinegraph.motion.loops import Loop, LoopSearch, find_loop
 from kinegraph.motion.params import GraphParams, params_from_dict, params_to_dict
+from kinegraph.motion.playback import PlaybackModel, model_of
 from kinegraph.motion.quality import accel_reference, seam_jerk, switch_latency
 from kinegraph.motion.splice import Splice, junction_ok, make_splice
-from kinegraph.motion.transitions import Transition, find_transitions, pair_cost
+from kinegraph.motion.transitions import Transition, find_transitions, motion_ranges, pair_cost
 from kinegraph.motion.types import Motion
 
 __all__ = ["BuildCancelled", "GraphResult", "build_graph", "apply_edits", "FORMAT"]
@@ -129,12 +134,17 @@ class GraphResult:
         """All splices in graph.json order: loops (by motion), then transitions."""
         return [s for s in self.loop_splices if s is not None] + list(self.transition_splices)
 
+    def playback_model(self) -> PlaybackModel:
+        """The graph's playback model (``playback.py``)."""
+        return model_of([m.n_frames for m in self.motions], self.loops, self.transitions, self.params.splice.n)
+
     # ------------------------------------------------------------------ graph.json
     def to_json(self) -> dict:
-        """graph.json as a dict (format "kinegraph.graph/1"; see docs/graph-json.md)."""
+        """graph.json as a dict (format "kinegraph.graph/2"; see docs/graph-json.md)."""
         ids = list(self.ids)
         splice_items = []
         motions = []
+        model = self.playback_model()
         for i, m in enumerate(self.motions):
             lp = self.loops[i]
             entry: dict[str, Any] = {
@@ -147,28 +157,39 @@ class GraphResult:
             }
             if lp is not None:
                 sp = self.loop_splices[i]
+                al = getattr(lp, "alignment", None)
                 entry["loop"] = {
                     "start": lp.start,
                     "end": lp.end,
                     "cost": _r(lp.cost),
                     "length": lp.length,
+                    "n": self.params.splice.n,
+                    "alignment": al.to_json() if al is not None else None,
                     "splice": len(splice_items) if sp is not None else None,
                     "quality": _clean(self.loop_quality[i]),
                 }
                 if sp is not None:
                     splice_items.append(self._splice_item(sp, "loop", i))
+            entry["range"] = [model.lo[i], model.hi[i]]
             if self.analysis:
                 entry["analysis"] = _clean(self.analysis[i])
             motions.append(entry)
         transitions = []
         for k, t in enumerate(self.transitions):
             sp = self.transition_splices[k]
+            J = int(np.count_nonzero(self.joint_masks[t.source] & self.joint_masks[t.target])) or 1
             transitions.append({
                 "from": ids[t.source],
                 "to": ids[t.target],
                 "from_frame": t.from_frame,
                 "to_frame": t.to_frame,
                 "cost": _r(t.cost),
+                "cost_per_joint": _r(t.cost / J),
+                "n": t.half_width(self.params.splice.n),
+                "synthesized": bool(t.synthesized),
+                "bridge": t.purpose or None,
+                "leaves": _where(t.from_frame, self.loops[t.source]),
+                "lands": _where(t.to_frame, self.loops[t.target]),
                 "alignment": t.alignment.to_json() if t.alignment is not None else None,
                 "splice": len(splice_items),
                 "quality": _clean(self.transition_quality[k]),
@@ -177,6 +198,7 @@ class GraphResult:
         return {
             "format": FORMAT,
             "fps": self.params.fps,
+            "start": {"motion": ids[model.start[0]], "frame": model.start[1]},
             "motions": motions,
             "transitions": transitions,
             "splices": {"file": SPLICES_FILE, "n": self.params.splice.n, "items": splice_items},
@@ -200,6 +222,7 @@ class GraphResult:
             "index": index,
             "from_frame": sp.from_frame,
             "to_frame": sp.to_frame,
+            "n": int(sp.n),
             "replaces": [[self.ids[int(m)], int(f)] for m, f in sp.replaced],
         }
 
@@ -214,10 +237,12 @@ class GraphResult:
         d.mkdir(parents=True, exist_ok=True)
         sps = self.splices()
         J = self.motions[0].n_joints if self.motions else 20
-        n = self.params.splice.n
-        joints = np.stack([s.joints for s in sps]) if sps else np.zeros((0, 2 * n, J, 3), np.float32)
-        repl = np.stack([s.replaced for s in sps]) if sps else np.zeros((0, 2 * n, 2), np.int64)
-        _atomic_npz(d / SPLICES_FILE, joints=joints.astype(np.float32), motion=repl[..., 0], frame=repl[..., 1])
+        # splices of different half-widths (bridges blend longer): rows of all splices, with offsets
+        offsets = np.concatenate(([0], np.cumsum([2 * int(s.n) for s in sps]))).astype(np.int64)
+        joints = np.concatenate([s.joints for s in sps]) if sps else np.zeros((0, J, 3), np.float32)
+        repl = np.concatenate([s.replaced for s in sps]) if sps else np.zeros((0, 2), np.int64)
+        _atomic_npz(d / SPLICES_FILE, joints=joints.astype(np.float32).reshape(-1, J, 3), motion=repl[:, 0].astype(np.int64),
+                    frame=repl[:, 1].astype(np.int64), offsets=offsets)
         arrays: dict[str, np.ndarray] = {"joint_masks": self.joint_masks}
         for i, m in enumerate(self.motions):
             arrays[f"joints_{i}"] = m.joints
@@ -251,6 +276,9 @@ class GraphResult:
             sk = {k: z[k] for k in z.files}
         with np.load(d / SPLICES_FILE, allow_pickle=False) as z:
             sj, sm, sf = z["joints"], z["motion"], z["frame"]
+            if "offsets" in z.files:  # format /2: rows of all splices
+                off = z["offsets"].astype(np.int64)
+                sj, sm, sf = ([a[off[k] : off[k + 1]] for k in range(len(off) - 1)] for a in (sj, sm, sf))
         ids = tuple(m["id"] for m in g["motions"])
         motions = []
         for i, me in enumerate(g["motions"]):
@@ -262,8 +290,9 @@ class GraphResult:
 
         def splice_at(k: int, source: int, target: int, align: Alignment | None) -> Splice:
             it = items[k]
-            rep = np.stack([sm[k], sf[k]], axis=1).astype(np.int64)
-            return Splice(source, target, int(it["from_frame"]), int(it["to_frame"]), params.splice.n, rep, sj[k], align)
+            rep = np.stack([sm[k], sf[k]], axis=1).astype(np.int64).reshape(-1, 2)
+            n = int(it["n"]) if it.get("n") is not None else params.splice.n
+            return Splice(source, target, int(it["from_frame"]), int(it["to_frame"]), n, rep, np.asarray(sj[k], np.float32), align)
 
         loops, lsp, lq, analysis = [], [], [], []
         for i, me in enumerate(g["motions"]):
@@ -271,18 +300,23 @@ class GraphResult:
             if lp is None:
                 loops.append(None), lsp.append(None), lq.append(None)
             else:
-                loops.append(Loop(int(lp["start"]) - 1, int(lp["end"]), float(lp["cost"])))
-                lsp.append(splice_at(lp["splice"], i, i, None) if lp.get("splice") is not None else None)
+                lal = Alignment.from_json(lp["alignment"]) if lp.get("alignment") else None
+                loops.append(Loop(int(lp["start"]) - 1, int(lp["end"]), float(lp["cost"]), lal))
+                lsp.append(splice_at(lp["splice"], i, i, lal) if lp.get("splice") is not None else None)
                 lq.append(lp.get("quality"))
             analysis.append(me.get("analysis", {}))
         trs, tsp, tq = [], [], []
         for te in g["transitions"]:
             a, b = ids.index(te["from"]), ids.index(te["to"])
             al = Alignment.from_json(te["alignment"]) if te.get("alignment") else None
-            trs.append(Transition(a, b, int(te["from_frame"]), int(te["to_frame"]) - 1, float(te["cost"]), al))
-            tsp.append(splice_at(te["splice"], a, b, al))
+            sp = splice_at(te["splice"], a, b, al)
+            n = int(te["n"]) if te.get("n") is not None else sp.n
+            trs.append(Transition(a, b, int(te["from_frame"]), int(te["to_frame"]) - 1, float(te["cost"]), al, n=n,
+                                  synthesized=bool(te.get("synthesized", False)), purpose=str(te.get("bridge") or "")))
+            tsp.append(sp)
             tq.append(te.get("quality") or {})
-        health = graph_health(list(ids), [m.n_frames for m in motions], loops, trs)
+        masks = sk["joint_masks"].astype(bool)
+        health = _health(list(ids), [m.n_frames for m in motions], loops, trs, params, masks)
         return cls(
             motions=tuple(motions), ids=ids, loops=tuple(loops), transitions=tuple(trs),
             loop_splices=tuple(lsp), transition_splices=tuple(tsp), loop_quality=tuple(lq),
@@ -320,6 +354,25 @@ def _cloud_quality(motions, repair, lsp, tsp, lq, tq, sclouds, loops, params: Gr
         if item is not None and q is not None:
             q.update(item)
     return summary
+
+
+def _where(frame: int, lp: Loop | None) -> str:
+    """Where an edge leaves or lands: "loop", "before-loop", "after-loop", or "motion" (no loop)."""
+    if lp is None:
+        return "motion"
+    if frame < lp.start:
+        return "before-loop"
+    return "after-loop" if frame > lp.end else "loop"
+
+
+def _joints_used(transitions: Sequence[Transition], masks: np.ndarray) -> list[int]:
+    return [int(np.count_nonzero(masks[t.source] & masks[t.target])) for t in transitions]
+
+
+def _health(ids: list[str], n_frames: list[int], loops, transitions, params: GraphParams, masks: np.ndarray) -> Health:
+    model = model_of(n_frames, loops, transitions, params.splice.n)
+    return graph_health(ids, model, list(loops), list(transitions), fps=params.fps,
+                        threshold_per_joint=params.transitions.max_cost_per_joint, joints_used=_joints_used(transitions, masks))
 
 
 def _r(x: float, nd: int = 6) -> float | None:
@@ -410,13 +463,14 @@ def _candidates(motions: list[Motion], excluded: Sequence[np.ndarray | None] | N
 def _loop_splice(m: Motion, i: int, lp: Loop | None, params: GraphParams) -> Splice | None:
     if lp is None:
         return None
-    return make_splice(i, m.joints, m.valid, lp.end, i, m.joints, m.valid, lp.start, params.splice.n, params.splice.kind)
+    return make_splice(i, m.joints, m.valid, lp.end, i, m.joints, m.valid, lp.start, params.splice.n, params.splice.kind,
+                       lp.alignment)
 
 
 def _transition_splice(motions: list[Motion], t: Transition, params: GraphParams) -> Splice:
     A, B = motions[t.source], motions[t.target]
     return make_splice(t.source, A.joints, A.valid, t.from_frame, t.target, B.joints, B.valid, t.to_frame,
-                       params.splice.n, params.splice.kind, t.alignment)
+                       t.half_width(params.splice.n), params.splice.kind, t.alignment)
 
 
 def _edge_quality(motions: list[Motion], sp: Splice | None, ref: float, mask: np.ndarray) -> dict | None:
@@ -429,14 +483,21 @@ def _edge_quality(motions: list[Motion], sp: Splice | None, ref: float, mask: np
 def _graph_quality(motions, ids, loops, transitions, loop_q, trans_q, health: Health, params: GraphParams, ref: float) -> dict:
     befores = [q["seam_jerk_before"] for q in list(loop_q) + list(trans_q) if q is not None]
     afters = [q["seam_jerk_after"] for q in list(loop_q) + list(trans_q) if q is not None]
+    bridge_afters = [q["seam_jerk_after"] for t, q in zip(transitions, trans_q) if t.synthesized and q is not None]
 
     def stat(xs, f):
         xs = [x for x in xs if x is not None and math.isfinite(x)]
         return float(f(xs)) if xs else None
 
-    lat = switch_latency([m.n_frames for m in motions], list(loops), list(transitions), params.splice.n, params.fps)
-    lat_list = [{"from": ids[a], "to": ids[b], **v} for (a, b), v in sorted(lat.items())]
-    med = [v["median_s"] for v in lat.values() if v["median_s"] is not None]
+    model = model_of([m.n_frames for m in motions], list(loops), list(transitions), params.splice.n)
+    lat = switch_latency(model, params.fps)
+    lat_list = [{"from": ids[a], "to": ids[b], **{k: ([ids[x] for x in v] if k == "via" else v) for k, v in d.items()}}
+                for (a, b), d in sorted(lat.items())]
+
+    def over(key, f):
+        xs = [v[key] for v in lat.values() if v[key] is not None]
+        return float(f(xs)) if xs else None
+
     return {
         "accel_p95_m_s2": ref * params.fps ** 2,
         "seam_jerk": {
@@ -445,11 +506,15 @@ def _graph_quality(motions, ids, loops, transitions, loop_q, trans_q, health: He
             "after_median": stat(afters, np.median),
             "before_max": stat(befores, max),
             "after_max": stat(afters, max),
+            "bridges_after_max": stat(bridge_afters, max),
         },
         "latency": lat_list,
-        "latency_median_s": float(np.median(med)) if med else None,
-        "latency_worst_s": max((v["worst_s"] for v in lat.values() if v["worst_s"] is not None), default=None),
+        "latency_median_s": over("median_s", np.median),
+        "latency_worst_s": over("worst_s", max),
+        "loop_latency_median_s": over("loop_median_s", np.median),
+        "loop_latency_worst_s": over("loop_worst_s", max),
         "reachability": health.reachability,
+        "bridges": sum(1 for t in transitions if t.synthesized),
     }
 
 
@@ -542,6 +607,7 @@ def build_graph(
             "loop_lengths_searched": [s.min_lag, s.max_lag],
             "loop_candidates": s.candidates,
             "no_loop_reason": s.reason or None,
+            "travels": bool(getattr(s, "aligned", False)),
         })
     finish("loops", t0)
 
@@ -551,11 +617,14 @@ def build_graph(
     def tprog(f: float) -> None:
         report("transitions", f)
 
-    trans = find_transitions(
-        [m.joints for m in prepared], [m.valid for m in prepared], cand, loops, masks, params,
-        progress=tprog, cancel=cancel,
-    )
+    pj, pv = [m.joints for m in prepared], [m.valid for m in prepared]
+    trans = find_transitions(pj, pv, cand, loops, masks, params, progress=tprog, cancel=cancel)
+    trans = add_bridges(pj, pv, cand, loops, trans, masks, params, cancel=cancel)
+    trans = add_shortcuts(pj, pv, cand, loops, trans, masks, params, cancel=cancel)
     report("transitions", 1.0)
+    for i, (leave, land) in enumerate(motion_ranges([m.joints for m in prepared], [m.valid for m in prepared], loops, masks,
+                                                    params, params.splice.n)):
+        analysis[i]["leave"], analysis[i]["land"] = list(leave), list(land)
     finish("transitions", t0)
 
     t0 = time.perf_counter()
@@ -583,7 +652,7 @@ def build_graph(
 
     t0 = time.perf_counter()
     report("health", 0.0)
-    health = graph_health(list(ids_t), [m.n_frames for m in prepared], loops, trans)
+    health = _health(list(ids_t), [m.n_frames for m in prepared], loops, trans, params, masks)
     quality = _graph_quality(prepared, ids_t, loops, trans, lq, tq, health, params, ref)
     if cloud_q is not None:
         quality["clouds"] = cloud_q
@@ -652,13 +721,16 @@ def apply_edits(
         old = result.loops[i]
         if old is not None and old.start == s and old.end == e:
             continue
-        cost, _ = pair_cost(m.joints, m.valid, m.joints, m.valid, s - 1, e, N, result.joint_masks[i], align=False)
+        # a motion that travels (a walk) compares its loop ends floor-aligned, as the search did
+        travels = bool((result.analysis[i] if result.analysis else {}).get("travels")) or (old is not None and old.alignment is not None)
+        cost, lal = pair_cost(m.joints, m.valid, m.joints, m.valid, s - 1, e, N, result.joint_masks[i], align=travels,
+                              up_axis=P.align.up_axis)
         if not math.isfinite(cost):
             raise ValueError(f"loop of {mid}: DistMotion is not defined at frames ({s - 1}, {e}): its window of +-{N} frames "
                              "leaves the motion or holds untracked frames; move the loop ends")
         if not junction_ok(m.valid, e, m.valid, s, n):
             raise ValueError(f"loop of {mid}: the splice needs frames {e - 2 * n}..{e} and {s}..{s + 2 * n} tracked and inside the motion")
-        lp = Loop(s - 1, e, cost)
+        lp = Loop(s - 1, e, cost, lal)
         new_loops[i] = lp
         new_lsp[i] = _loop_splice(m, i, lp, P)
         new_lq[i] = _edge_quality(motions, new_lsp[i], ref, result.joint_masks[i])
@@ -687,12 +759,12 @@ def apply_edits(
             if not junction_ok(A.valid, p, B.valid, q1, n):
                 raise ValueError(f"transition {j} ({spec['from']}:{p} -> {spec['to']}:{q1}): the splice needs frames {p - 2 * n}..{p} "
                                  f"of {spec['from']} and {q1}..{q1 + 2 * n} of {spec['to']} tracked and inside the motions")
-            t = Transition(a, b, p, q1 - 1, cost, al)
+            t = Transition(a, b, p, q1 - 1, cost, al, n=n)
             sp = _transition_splice(motions, t, P)
             new_t.append(t)
             new_tsp.append(sp)
             new_tq.append(_edge_quality(motions, sp, ref, mask))
-    health = graph_health(list(result.ids), [m.n_frames for m in motions], new_loops, new_t)
+    health = _health(list(result.ids), [m.n_frames for m in motions], new_loops, new_t, P, result.joint_masks)
     quality = _graph_quality(motions, result.ids, new_loops, new_t, new_lq, new_tq, health, P, ref)
     new_clouds = _respliced_clouds(result, [x for x in new_lsp if x is not None] + list(new_tsp))
     if new_clouds:  # cloud figures of the edited graph (edited edges' quality dicts are new ones)

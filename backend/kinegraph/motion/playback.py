@@ -104,6 +104,11 @@ class PlaybackModel:
             start = (looped[0], self.loops[looped[0]].q1) if looped else (0, 0)
         self.start = (int(start[0]), int(start[1]))
         self.lo, self.hi = self._ranges()
+        self._entry = np.array([t.entry for t in self.trans], dtype=np.int64)
+        self._land = np.array([t.land for t in self.trans], dtype=np.int64)
+        self._span = np.array([t.span for t in self.trans], dtype=np.float64)
+        self._into = [np.array(v, dtype=np.int64) for v in self.into]
+        self._outa = [np.array(v, dtype=np.int64) for v in self.out]
         self._G: dict[int, np.ndarray] = {}
         self._next: dict[int, np.ndarray] = {}
         self._frame: dict[int, np.ndarray] = {}
@@ -189,17 +194,18 @@ class PlaybackModel:
             done[i] = True
             order.append(i)
             src = self.trans[i].source
-            x = self.trans[i].entry
-            for e in self.into[src]:
-                te = self.trans[e]
-                if te.target == b or done[e]:
+            es = self._into[src]
+            if not len(es):
+                continue
+            nd = self._span[es] + self.waits(src, self._land[es], int(self._entry[i])) + d
+            for e, v in zip(es.tolist(), nd.tolist()):
+                if self.trans[e].target == b or done[e]:
                     continue
-                nd = te.span + self.wait(src, te.land, x) + d
                 # every wait is at least one step, so all of e's minimisers are popped before e
-                if nd < g[e] or (nd == g[e] and i < nxt[e]):
-                    if nd < g[e]:
-                        heapq.heappush(heap, (nd, e))
-                    g[e] = nd
+                if v < g[e] or (v == g[e] and i < nxt[e]):
+                    if v < g[e]:
+                        heapq.heappush(heap, (v, e))
+                    g[e] = v
                     nxt[e] = i
         frame = np.full(T, INF)
         for i in order:  # a transition's next one was popped before it
@@ -280,15 +286,21 @@ class PlaybackModel:
         f = np.array([x[0] for x in tp], dtype=np.int64)
         r = np.array([x[1] for x in tp], dtype=np.float64)
         g = self.G(b)
+        outs = self._outa[a]
+        outs = outs[np.isfinite(g[outs])] if len(outs) else outs
         total = np.full(len(tp), INF)
         first = np.full(len(tp), -1, dtype=np.int64)
-        for u in self.out[a]:  # ascending: strict < keeps the lowest index on ties
-            if not math.isfinite(g[u]):
-                continue
-            s = r + self.waits(a, f, self.trans[u].entry) + g[u]
-            better = s < total
-            total = np.where(better, s, total)
-            first = np.where(better, u, first)
+        if len(outs) and len(tp):
+            X = self._entry[outs][:, None]
+            W = np.where(X >= f[None, :] + 1, (X - f[None, :]).astype(np.float64), INF)
+            lp = self.loops[a]
+            if lp is not None:
+                around = (X < f[None, :] + 1) & (f[None, :] + 1 <= lp.entry) & (X >= lp.land + 1)
+                W = np.where(around, (X - f[None, :] + lp.p - lp.q1 + 1).astype(np.float64), W)
+            S = r[None, :] + W + g[outs][:, None]
+            k = np.argmin(S, axis=0)  # the first minimum: the lowest transition index on ties
+            total = S[k, np.arange(len(tp))]
+            first = np.where(np.isfinite(total), outs[k], -1)
         g1 = self.frame_G(b)
         ok = first >= 0
         frame = np.full(len(tp), INF)

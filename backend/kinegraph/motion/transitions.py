@@ -31,7 +31,7 @@ import numpy as np
 from scipy.ndimage import minimum_filter
 
 from kinegraph.motion.activity import joint_speed
-from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_bounded, alignment_from_pair
+from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_bounded, alignment_from_pair, pair_alignment
 from kinegraph.motion.distance import dist_motion
 from kinegraph.motion.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
@@ -274,11 +274,10 @@ def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_u
             if params.align.enabled:
                 # pairs above every query's limit are left at +inf unevaluated: they pass no query,
                 # and a local minimum under a limit stays one (its neighbours are above it)
-                D, _, T, planes = aligned_dist_motion_bounded(A, va, B, vb, N, mask, (g0, g1), (h0, h1), limit=limit,
-                                                              up_axis=params.align.up_axis)
+                D, _ = aligned_dist_motion_bounded(A, va, B, vb, N, mask, (g0, g1), (h0, h1), limit=limit,
+                                                   up_axis=params.align.up_axis)
             else:
                 D = dist_motion(A, va, B, vb, N, mask, rows=(g0, g1 + 1), cols=(h0, h1 + 1)).astype(np.float64)
-                T = None
             is_min = _local_minima(D, r)
             ri = np.arange(g0, g1 + 1)
             ci = np.arange(h0, h1 + 1)
@@ -302,8 +301,8 @@ def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_u
                 for i, j in pairs:
                     p, q = g0 + int(i), h0 + int(j)
                     cands.append((float(D[i, j]), p, q))
-                    if T is not None:
-                        aligns[(p, q)] = alignment_from_pair(T[i, j], planes, params.align.up_axis)
+                    if params.align.enabled and (p, q) not in aligns:
+                        aligns[(p, q)] = pair_alignment(A, va, B, vb, N, mask, p, q, up_axis=params.align.up_axis)[1]
     return out
 
 
@@ -332,8 +331,6 @@ def find_transitions(
     *,
     progress=None,
     cancel=None,
-    extra=None,
-    pool: dict | None = None,
 ) -> list[Transition]:
     """Transitions between every ordered pair of motions.
 
@@ -350,11 +347,6 @@ def find_transitions(
     progress : callable(fraction), optional
     cancel : callable() -> bool, optional
         Checked between pairs; the caller raises.
-    extra : callable(a, b) -> list of Query, optional
-        More queries answered from the same DistMotion of each pair (the bridges' candidates);
-        their results go into ``pool[(a, b)]`` (a list of (candidates, alignments) per query).
-    pool : dict, optional
-        Receives the ``extra`` results.
 
     Returns
     -------
@@ -378,15 +370,8 @@ def find_transitions(
         rows = ranges[a][0]
         land = ranges[b][1]
         cols = (max(land[0] - 1, 0), min(land[1] - 1, len(B) - 2))  # q = to_frame - 1
-        queries = [Query(n, tp.max_cost_per_joint, rows, cols)]
-        more = list(extra(a, b)) if extra is not None else []
-        # the searched ranges hold every query's (bridges' wider splices need narrower ranges)
-        qr = (min([rows[0]] + [q.rows[0] for q in more]), max([rows[1]] + [q.rows[1] for q in more]))
-        qc = (min([cols[0]] + [q.cols[0] for q in more]), max([cols[1]] + [q.cols[1] for q in more]))
-        res = pair_search(A, valid[a], candidate[a], B, valid[b], candidate[b], qr, qc, params, mask, J_used, queries + more)
-        (cands, aligns) = res[0]
-        if pool is not None and more:
-            pool[(a, b)] = res[1:]
+        cands, aligns = pair_search(A, valid[a], candidate[a], B, valid[b], candidate[b], rows, cols, params, mask, J_used,
+                                    [Query(n, tp.max_cost_per_joint, rows, cols)])[0]
         if tp.select == "latency":
             taps = _tap_frames(len(A), loops[a], ranges[a][0], ranges[a][1], n)
             chosen = _select_latency(cands, tp.max_per_pair, sep, len(A), loops[a], len(B), loops[b], n, n, taps)
