@@ -1,21 +1,24 @@
-// kinegraph player: the viewer-package decoder and the motion-graph state machine.
+// kinegraph player: the viewer-package decoder, the playback model and the motion-graph player.
 //
 // One module shared by the tablet viewer and the editor's previews; it touches no DOM, no
 // WebGL and no network except through the `fetch` function handed to `loadPackage`, so Node
-// tests import it directly. Format: backend/docs/viewer-package.md.
+// tests import it directly. Format: backend/docs/viewer-package.md; playback rules:
+// backend/docs/graph-json.md "Playback (format /2)".
 //
 // Nothing here allocates per frame: frame lookups fill preallocated reference objects and
 // read typed-array views made once per block.
 
-export const FORMAT = 'kinegraph.viewer/1';
+export const FORMAT = 'kinegraph.viewer/2';
+const FORMAT_1 = 'kinegraph.viewer/1'; // stored packages made before /2: still played (see modelFromManifest)
+export const FORMATS = [ FORMAT, FORMAT_1 ];
 
 /** Parse and check a manifest (object or JSON text). */
 export function parseManifest( input ) {
 
 	const manifest = typeof input === 'string' ? JSON.parse( input ) : input;
-	if ( ! manifest || manifest.format !== FORMAT ) {
+	if ( ! manifest || ! FORMATS.includes( manifest.format ) ) {
 
-		throw new Error( `not a kinegraph viewer package (format ${ manifest && manifest.format }); expected ${ FORMAT }` );
+		throw new Error( `not a kinegraph viewer package (format ${ manifest && manifest.format }); expected ${ FORMATS.join( ' or ' ) }` );
 
 	}
 
@@ -26,13 +29,6 @@ export function parseManifest( input ) {
 	}
 
 	return manifest;
-
-}
-
-/** Frame after `f` while looping start..end (graph.json semantics; past the loop: to the end, then start). */
-export function nextFrame( f, start, end, frames ) {
-
-	return ( f === end || f >= frames - 1 ) ? start : f + 1;
 
 }
 
@@ -380,85 +376,702 @@ function httpError( res, url ) {
 
 }
 
+// ---------------------------------------------------------------------------------- playback
+//
+// The /2 playback rules (backend/docs/graph-json.md "Playback (format /2)"), implemented once in
+// Python (backend/kinegraph/motion/playback.py: PlaybackModel, Player) and once here, mirroring it
+// line by line; tests/golden/playback_cases.json (made from real builds) keeps the two identical.
+//
+// An edge E (a loop or a transition) goes from frame p of motion a to frame q1 of motion b with
+// splice half-width n >= 0. Taking it shows 2n spliced frames in place of a's p-n+1..p and b's
+// q1..q1+n-1, then continues with b's captured frame q1+n.
+//   entry(E) = p - n + 1        the source frame its first shown frame stands in for
+//   land(E)  = q1 + n - 1       (q1 when n = 0) where the player stands when its frames are done
+//   span(E)  = max(2n - 1, 0)   steps from its first shown frame until then
+// "Standing at (m, f)": the player has just shown m's frame f (or the last frame of an edge that
+// lands there). Every step shows one frame; all waits are whole numbers of steps.
+
+const INF = Infinity;
+
 /**
- * The motion-graph state machine (graph.json semantics; timing as the core's switch latency).
+ * Waits, plans and routes of the /2 playback rules for one graph (pure: numbers in, numbers out).
  *
- * The player loops its current motion, showing the loop's splice at each wrap when the package
- * has one. `request(id)` plans the transition to take: directly, the first one reached playing
- * forward (wrapping round the loop); without a direct one, the fastest route through other
- * motions. When the transition's first spliced frame is due, its 2n spliced frames play in
- * order (they replace A[from_frame-n+1..from_frame] and B[to_frame..to_frame+n-1]), then the
- * target continues at to_frame + n into its loop. Several transitions per pair are fine.
+ * Edges are numbered as in Python's model: transitions 0..T-1 in manifest order, then motion m's
+ * loop as edge T + m (`loopEdge(m)`); the per-edge arrays below have T + M entries (-1 where a
+ * motion has no loop).
  *
- * Waits are counted as in kinegraph.motion.quality.switch_latency: frames from the request to
- * the first frame (first spliced frame) of the last transition of the route.
+ * @param {object} graph
+ *   frames: frame count per motion;
+ *   loops: per motion null or { start, end, n, matrix } (the loop edge end -> start);
+ *   transitions: [{ source, target, fromFrame, toFrame, n, matrix, ignored }] (motion indices;
+ *     `ignored`: left out of the graph, e.g. a /1 package does not store its frames);
+ *   start: { motion, frame } or null (default: the loop start of the first motion with a loop,
+ *     else frame 0 of motion 0).
+ *   `matrix` is a floor alignment, 4x4 row-major nested arrays (target into source coordinates),
+ *   or null; the model keeps it column-major for the player (`edgeMatrix`).
+ */
+export class PlaybackModel {
+
+	constructor( { frames, loops, transitions, start = null } ) {
+
+		const M = frames.length;
+		const T = transitions.length;
+		if ( loops.length !== M ) throw new Error( `${ loops.length } loops for ${ M } motions; give one (or null) per motion` );
+		this.motionCount = M;
+		this.transitionCount = T;
+		this.frames = Int32Array.from( frames );
+		const E = T + M;
+		this.edgeSource = new Int32Array( E ).fill( - 1 );
+		this.edgeTarget = new Int32Array( E ).fill( - 1 );
+		this.edgeFrom = new Int32Array( E ).fill( - 1 ); // p: the transition's from_frame, the loop's end
+		this.edgeTo = new Int32Array( E ).fill( - 1 ); // q1: the transition's to_frame, the loop's start
+		this.edgeHalfWidth = new Int32Array( E ); // n
+		this.edgeEntry = new Int32Array( E ).fill( - 1 );
+		this.edgeLand = new Int32Array( E ).fill( - 1 );
+		this.edgeSpan = new Int32Array( E );
+		this.edgeMatrix = new Array( E ).fill( null ); // Float64Array(16) column-major, or null (identity)
+		this.hasLoop = new Uint8Array( M );
+		this.ignored = new Uint8Array( T );
+		const set = ( e, a, p, b, q1, n, matrix ) => {
+
+			if ( ! Number.isInteger( n ) || n < 0 ) throw new Error( `edge ${ e }: splice half-width ${ n } must be a whole number >= 0` );
+			this.edgeSource[ e ] = a;
+			this.edgeTarget[ e ] = b;
+			this.edgeFrom[ e ] = p;
+			this.edgeTo[ e ] = q1;
+			this.edgeHalfWidth[ e ] = n;
+			this.edgeEntry[ e ] = p - n + 1;
+			this.edgeLand[ e ] = n > 0 ? q1 + n - 1 : q1;
+			this.edgeSpan[ e ] = Math.max( 2 * n - 1, 0 );
+			this.edgeMatrix[ e ] = matrix ? columnMajor( matrix ) : null;
+
+		};
+
+		loops.forEach( ( lp, i ) => {
+
+			if ( ! lp ) return;
+			if ( ! ( 0 <= lp.start && lp.start < lp.end && lp.end < this.frames[ i ] ) ) throw new Error( `loop of motion ${ i } must go from its end back to its start inside the motion, got ${ lp.start }..${ lp.end } of ${ this.frames[ i ] } frames` );
+			set( T + i, i, lp.end, i, lp.start, lp.n, lp.matrix );
+			this.hasLoop[ i ] = 1;
+
+		} );
+		transitions.forEach( ( t, k ) => {
+
+			if ( ! ( t.source >= 0 && t.source < M && t.target >= 0 && t.target < M ) || t.source === t.target ) throw new Error( `transition ${ k } must join two different motions of the graph, got ${ t.source } -> ${ t.target }` );
+			if ( ! ( t.fromFrame >= 0 && t.fromFrame < this.frames[ t.source ] && t.toFrame >= 0 && t.toFrame < this.frames[ t.target ] ) ) throw new Error( `transition ${ k } frames ${ t.fromFrame } -> ${ t.toFrame } lie outside the motions` );
+			set( k, t.source, t.fromFrame, t.target, t.toFrame, t.n, t.matrix );
+			if ( t.ignored ) this.ignored[ k ] = 1;
+
+		} );
+
+		// transitions out of / into each motion, ascending (ties go to the lowest index)
+		const out = Array.from( { length: M }, () => [] );
+		const into = Array.from( { length: M }, () => [] );
+		for ( let k = 0; k < T; k ++ ) {
+
+			if ( this.ignored[ k ] ) continue;
+			out[ this.edgeSource[ k ] ].push( k );
+			into[ this.edgeTarget[ k ] ].push( k );
+
+		}
+
+		this.transitionsOut = out.map( ( v ) => Int32Array.from( v ) );
+		this.transitionsInto = into.map( ( v ) => Int32Array.from( v ) );
+
+		if ( start ) {
+
+			this.startMotion = start.motion;
+			this.startFrame = start.frame;
+
+		} else {
+
+			const looped = this.hasLoop.indexOf( 1 );
+			this.startMotion = looped >= 0 ? looped : 0;
+			this.startFrame = looped >= 0 ? this.edgeTo[ T + looped ] : 0;
+
+		}
+
+		this._ranges();
+		this.bestTotal = INF; // the sum of the last `best` call
+		// per target b: least steps from each transition's first shown frame until b is reached
+		// (G_b of the spec), and the next transition of the route after each one (-1: into b)
+		this.stepsToReach = [];
+		this.nextOnRoute = [];
+		this.stepsToFirstFrame = []; // the same until b's first frame, along that route
+		for ( let b = 0; b < M; b ++ ) this._routes( b );
+
+	}
+
+	/** Edge number of motion m's loop (-1: none). */
+	loopEdge( m ) {
+
+		return this.hasLoop[ m ] ? this.transitionCount + m : - 1;
+
+	}
+
+	// lo(m), hi(m): the captured frames a player can ever show (docs "Shown range")
+	_ranges() {
+
+		const M = this.motionCount;
+		const T = this.transitionCount;
+		const lo = new Float64Array( M ).fill( INF );
+		const hi = new Float64Array( M ).fill( - INF );
+		const low = ( m, f ) => ( lo[ m ] = Math.min( lo[ m ], f ) );
+		const high = ( m, f ) => ( hi[ m ] = Math.max( hi[ m ], f ) );
+		for ( let m = 0; m < M; m ++ ) {
+
+			if ( ! this.hasLoop[ m ] ) continue;
+			low( m, this.edgeTo[ T + m ] );
+			high( m, this.edgeFrom[ T + m ] );
+
+		}
+
+		for ( let k = 0; k < T; k ++ ) {
+
+			if ( this.ignored[ k ] ) continue;
+			low( this.edgeTarget[ k ], this.edgeTo[ k ] );
+			high( this.edgeSource[ k ], this.edgeEntry[ k ] - 1 );
+			high( this.edgeTarget[ k ], this.edgeLand[ k ] );
+
+		}
+
+		low( this.startMotion, this.startFrame );
+		high( this.startMotion, this.startFrame );
+		this.lo = Int32Array.from( lo, ( v ) => ( v === INF ? 0 : v ) );
+		this.hi = Int32Array.from( hi, ( v, m ) => ( v === - INF ? this.frames[ m ] - 1 : Math.min( v, this.frames[ m ] - 1 ) ) );
+
+	}
+
+	/** Steps from standing at (m, f) until an edge with entry x in m shows its first frame (Infinity: never). */
+	wait( m, f, x ) {
+
+		if ( x >= f + 1 ) return x - f;
+		const L = this.transitionCount + m;
+		if ( this.hasLoop[ m ] && f + 1 <= this.edgeEntry[ L ] && x >= this.edgeLand[ L ] + 1 ) return x - f + this.edgeFrom[ L ] - this.edgeTo[ L ] + 1;
+		return INF;
+
+	}
+
+	/** Steps from transition k's first shown frame until its target is reached (its loop, or its first frame without one). */
+	goal( k ) {
+
+		const b = this.edgeTarget[ k ];
+		let g = this.edgeHalfWidth[ k ];
+		if ( this.hasLoop[ b ] ) {
+
+			const L = this.transitionCount + b;
+			const q1 = this.edgeTo[ k ];
+			if ( q1 < this.edgeTo[ L ] ) g += this.edgeTo[ L ] - q1;
+			else if ( q1 > this.edgeFrom[ L ] ) g += this.hi[ b ] - q1 + 1;
+
+		}
+
+		return g;
+
+	}
+
+	// Dijkstra backwards from the transitions into b: G_b, the route's next transition (the
+	// lowest-index minimiser, as a plan made at the end of the transition chooses) and the steps
+	// until b's first frame along that route (Python: PlaybackModel._routes)
+	_routes( b ) {
+
+		const T = this.transitionCount;
+		const g = new Float64Array( T ).fill( INF );
+		const next = new Int32Array( T ).fill( - 1 );
+		const done = new Uint8Array( T );
+		const order = [];
+		const heap = new MinHeap();
+		for ( const k of this.transitionsInto[ b ] ) {
+
+			g[ k ] = this.goal( k );
+			heap.push( g[ k ], k );
+
+		}
+
+		while ( heap.size > 0 ) {
+
+			const d = heap.topKey;
+			const i = heap.pop();
+			if ( done[ i ] ) continue;
+			done[ i ] = 1;
+			order.push( i );
+			const src = this.edgeSource[ i ];
+			const x = this.edgeEntry[ i ];
+			for ( const e of this.transitionsInto[ src ] ) {
+
+				if ( this.edgeTarget[ e ] === b || done[ e ] ) continue;
+				const v = this.edgeSpan[ e ] + this.wait( src, this.edgeLand[ e ], x ) + d;
+				// every wait is at least one step, so all of e's minimisers are popped before e
+				if ( v < g[ e ] || ( v === g[ e ] && i < next[ e ] ) ) {
+
+					if ( v < g[ e ] ) heap.push( v, e );
+					g[ e ] = v;
+					next[ e ] = i;
+
+				}
+
+			}
+
+		}
+
+		const frame = new Float64Array( T ).fill( INF );
+		for ( const i of order ) { // a transition's next one was popped before it
+
+			frame[ i ] = this.edgeTarget[ i ] === b ? this.edgeHalfWidth[ i ] : g[ i ] - g[ next[ i ] ] + frame[ next[ i ] ];
+
+		}
+
+		this.stepsToReach.push( g );
+		this.nextOnRoute.push( next );
+		this.stepsToFirstFrame.push( frame );
+
+	}
+
+	/**
+	 * The transition out of m (lowest index on ties) minimising r + wait + G_b for a request for b
+	 * made standing at (m, f) r steps ahead; -1 when none. The sum is left in `bestTotal`.
+	 * `available` (transition index -> bool, or null) skips transitions that cannot be played yet.
+	 * Allocates nothing (the player calls it while playing).
+	 */
+	best( b, m, f, r, available = null ) {
+
+		const g = this.stepsToReach[ b ];
+		const out = this.transitionsOut[ m ];
+		let best = - 1;
+		let total = INF;
+		for ( let i = 0; i < out.length; i ++ ) {
+
+			const u = out[ i ];
+			if ( ! ( g[ u ] < INF ) || ( available !== null && ! available( u ) ) ) continue;
+			const s = r + this.wait( m, f, this.edgeEntry[ u ] ) + g[ u ];
+			if ( s < total ) {
+
+				best = u;
+				total = s;
+
+			}
+
+		}
+
+		this.bestTotal = total;
+		return best;
+
+	}
+
+	/** Transition indices of the route to b that starts with transition k. */
+	route( b, k ) {
+
+		const out = [ k ];
+		const next = this.nextOnRoute[ b ];
+		while ( this.edgeTarget[ out[ out.length - 1 ] ] !== b ) {
+
+			const nxt = next[ out[ out.length - 1 ] ];
+			if ( nxt < 0 || out.length > this.transitionCount ) throw new Error( `route to motion ${ b } broken after transition ${ out[ out.length - 1 ] }` );
+			out.push( nxt );
+
+		}
+
+		return out;
+
+	}
+
+	/**
+	 * The plan of a request for motion b made standing at (m, f) r steps ahead; null when b
+	 * cannot be reached from there, else { transition, wait, firstWait, frameWait, route }: the
+	 * first transition, steps until b's loop (its first frame without a loop), until that
+	 * transition's first frame, until b's first frame, and the transition indices of the route.
+	 */
+	plan( b, m, f, r = 0, available = null ) {
+
+		const u = this.best( b, m, f, r, available );
+		if ( u < 0 ) return null;
+		const total = this.bestTotal;
+		return {
+			transition: u,
+			wait: total,
+			firstWait: r + this.wait( m, f, this.edgeEntry[ u ] ),
+			frameWait: total - this.stepsToReach[ b ][ u ] + this.stepsToFirstFrame[ b ][ u ],
+			route: this.route( b, u ),
+		};
+
+	}
+
+	/** [frame, r] of every tap moment of motion a's idle playing (one pass of its loop, or lo..hi). */
+	taps( a ) {
+
+		const out = [];
+		if ( ! this.hasLoop[ a ] ) {
+
+			for ( let f = this.lo[ a ]; f <= this.hi[ a ]; f ++ ) out.push( [ f, 0 ] );
+			return out;
+
+		}
+
+		const L = this.transitionCount + a;
+		const n = this.edgeHalfWidth[ L ];
+		for ( let f = this.edgeTo[ L ] + n; f <= this.edgeFrom[ L ] - n; f ++ ) out.push( [ f, 0 ] );
+		for ( let k = 0; k < 2 * n; k ++ ) out.push( [ this.edgeLand[ L ], this.edgeSpan[ L ] - k ] );
+		return out;
+
+	}
+
+	/**
+	 * For every tap moment of a (`taps(a)`): steps until b's loop (`wait`), until b's first frame
+	 * (`frameWait`), Infinity where b cannot be reached, and the first transition (`first`, -1).
+	 */
+	tapWaits( a, b ) {
+
+		const taps = this.taps( a );
+		const wait = new Float64Array( taps.length ).fill( INF );
+		const frameWait = new Float64Array( taps.length ).fill( INF );
+		const first = new Int32Array( taps.length ).fill( - 1 );
+		taps.forEach( ( [ f, r ], i ) => {
+
+			const u = this.best( b, a, f, r );
+			if ( u < 0 ) return;
+			wait[ i ] = this.bestTotal;
+			frameWait[ i ] = this.bestTotal - this.stepsToReach[ b ][ u ] + this.stepsToFirstFrame[ b ][ u ];
+			first[ i ] = u;
+
+		} );
+		return { wait, frameWait, first };
+
+	}
+
+	/** reach[a][b]: some tap moment of a can reach b (the diagonal is true). */
+	reach() {
+
+		const M = this.motionCount;
+		const R = Array.from( { length: M }, ( _, a ) => Array.from( { length: M }, ( _2, b ) => a === b ) );
+		for ( let a = 0; a < M; a ++ ) {
+
+			const taps = this.taps( a );
+			for ( let b = 0; b < M && taps.length; b ++ ) {
+
+				if ( a === b ) continue;
+				const g = this.stepsToReach[ b ];
+				R[ a ][ b ] = Array.prototype.some.call( this.transitionsOut[ a ], ( u ) => g[ u ] < INF && taps.some( ( [ f ] ) => this.wait( a, f, this.edgeEntry[ u ] ) < INF ) );
+
+			}
+
+		}
+
+		return R;
+
+	}
+
+}
+
+// a binary min-heap of (key, value) pairs, ties broken by the smaller value (as Python's heapq of tuples)
+class MinHeap {
+
+	constructor() {
+
+		this.keys = [];
+		this.values = [];
+
+	}
+
+	get size() {
+
+		return this.keys.length;
+
+	}
+
+	get topKey() {
+
+		return this.keys[ 0 ];
+
+	}
+
+	_less( i, j ) {
+
+		return this.keys[ i ] < this.keys[ j ] || ( this.keys[ i ] === this.keys[ j ] && this.values[ i ] < this.values[ j ] );
+
+	}
+
+	_swap( i, j ) {
+
+		const k = this.keys[ i ];
+		const v = this.values[ i ];
+		this.keys[ i ] = this.keys[ j ];
+		this.values[ i ] = this.values[ j ];
+		this.keys[ j ] = k;
+		this.values[ j ] = v;
+
+	}
+
+	push( key, value ) {
+
+		let i = this.keys.length;
+		this.keys.push( key );
+		this.values.push( value );
+		while ( i > 0 ) {
+
+			const parent = ( i - 1 ) >> 1;
+			if ( ! this._less( i, parent ) ) break;
+			this._swap( i, parent );
+			i = parent;
+
+		}
+
+	}
+
+	pop() {
+
+		const top = this.values[ 0 ];
+		const lastKey = this.keys.pop();
+		const lastValue = this.values.pop();
+		if ( this.keys.length > 0 ) {
+
+			this.keys[ 0 ] = lastKey;
+			this.values[ 0 ] = lastValue;
+			let i = 0;
+			for ( ;; ) {
+
+				const l = 2 * i + 1;
+				const r = l + 1;
+				let m = i;
+				if ( l < this.keys.length && this._less( l, m ) ) m = l;
+				if ( r < this.keys.length && this._less( r, m ) ) m = r;
+				if ( m === i ) break;
+				this._swap( i, m );
+				i = m;
+
+			}
+
+		}
+
+		return top;
+
+	}
+
+}
+
+/**
+ * The playback model of a viewer manifest: "kinegraph.viewer/2", a stored "kinegraph.viewer/1"
+ * package, or the manifest-like graphs of tests/golden/playback_cases.json.
  *
- * After `step()` or `reset()` read `motion` (index), `frame` (frame of that motion, or -1 inside
- * a splice), `splice` (splice index or -1), `spliceFrame`, `world` (4x4 column-major matrix of
- * the floor alignment so far) and the render references `cloudRef` / `jointRef`
- * ({ block, local }: where the shown frame's cloud and skeleton are stored).
+ * /2: each edge's `n`, the loop's `alignment`, `start`. /1 (read as /2): an edge's n is its
+ * splice's (0 without one), start is the loop start of the first motion with a loop, and
+ * transitions whose entry (from_frame - n + 1) lies outside their source's loop (its whole
+ * motion without one) are ignored: /1 packages store only loop and landing frames, and the /1
+ * player never took them either.
+ *
+ * A motion's `range` [lo, hi], when given, must equal the one the rules give: the encoder
+ * stored exactly the frames of its range and computed the announced waits with the same rules,
+ * so a different range means a package made with other rules; it is refused (an Error naming the
+ * motion) rather than played with frames missing and waits that do not hold.
+ */
+export function modelFromManifest( manifest ) {
+
+	const legacy = manifest.format === FORMAT_1;
+	const motions = manifest.motions;
+	const index = new Map( motions.map( ( mo, i ) => [ mo.id, i ] ) );
+	const motionOf = ( id, what ) => {
+
+		const i = index.get( id );
+		if ( i === undefined ) throw new Error( `${ what } names motion ${ id }, which is not in this package` );
+		return i;
+
+	};
+
+	const splices = manifest.splices || [];
+	const halfWidth = ( edge ) => {
+
+		if ( ! legacy && edge.n !== undefined && edge.n !== null ) return edge.n;
+		const s = edge.splice;
+		return s !== null && s !== undefined && splices[ s ] ? splices[ s ].n : 0;
+
+	};
+
+	const matrixOf = ( al ) => ( al && al.matrix ? al.matrix : null );
+	const loops = motions.map( ( mo ) => ( mo.loop ? { start: mo.loop.start, end: mo.loop.end, n: halfWidth( mo.loop ), matrix: legacy ? null : matrixOf( mo.loop.alignment ) } : null ) );
+	const transitions = manifest.transitions.map( ( t, k ) => {
+
+		const source = motionOf( t.from, `transition ${ k }` );
+		const n = halfWidth( t );
+		let ignored = false;
+		if ( legacy ) {
+
+			const mo = motions[ source ];
+			const [ s, e ] = mo.loop ? [ mo.loop.start, mo.loop.end ] : mo.play ? [ mo.play.start, mo.play.end ] : [ 0, mo.frames - 1 ];
+			const entry = t.from_frame - n + 1;
+			ignored = entry < s || entry > e;
+
+		}
+
+		return { source, target: motionOf( t.to, `transition ${ k }` ), fromFrame: t.from_frame, toFrame: t.to_frame, n, matrix: matrixOf( t.alignment ), ignored };
+
+	} );
+	const start = ! legacy && manifest.start ? { motion: motionOf( manifest.start.motion, 'start' ), frame: manifest.start.frame } : null;
+	const model = new PlaybackModel( { frames: motions.map( ( mo ) => mo.frames ), loops, transitions, start } );
+	motions.forEach( ( mo, i ) => {
+
+		if ( ! mo.range ) return;
+		if ( mo.range[ 0 ] !== model.lo[ i ] || mo.range[ 1 ] !== model.hi[ i ] ) {
+
+			throw new Error( `viewer package motion ${ mo.id } has range [${ mo.range }] but the playback rules give [${ model.lo[ i ] }, ${ model.hi[ i ] }]: it was made with other rules; publish it again` );
+
+		}
+
+	} );
+	return model;
+
+}
+
+/**
+ * The motion-graph player (the /2 rules; the tablet viewer and the editor's previews).
+ *
+ * Each `step()` shows one frame. Standing at (m, f) the next step (1) takes the planned
+ * transition when its entry is f + 1, else (2) takes m's loop when its entry is f + 1 (unless
+ * the plan leaves m later: the player then plays on past the loop), else (3) shows captured
+ * f + 1 up to hi(m), else (4) cuts back to the loop start (lo(m) without a loop). An edge shows
+ * its 2n spliced frames; from the n-th on the figure is in the target's coordinates and
+ * `world ← world · alignment` (loops with an alignment too). `request(b)` plans the quickest
+ * route to b (reaching b = showing the first frame of its loop); the player plans again at the
+ * end of each transition and fulfils the request at the end of a transition into b. Without a
+ * target, a motion without a loop heads home (the looped motion it stood in last, else the one
+ * reached soonest).
+ *
+ * Options: `isAvailable(transition) -> bool` (a transition whose blocks are still loading is
+ * skipped when planning; `replan()` when more has arrived, and a pending request without a plan
+ * is planned again on later steps), `onEvent({ type, transition, motion, frameCount })`:
+ * 'switch-start' when a transition's first frame is shown, 'arrive' when a visitor's request
+ * is fulfilled (at the end of the transition into the target).
+ *
+ * After `step()` or `reset()` read `motion` (the motion of the captured frame shown, or the
+ * edge's target inside an edge), `frame` (captured frame, -1 when a spliced frame is shown),
+ * `edge` (transition index, -(m + 2) for motion m's loop, -1 none), `spliceFrame` (k, the
+ * edge's spliced frame), `splice` (its splice index, -1 when a captured frame is shown), `world`
+ * (Float64Array(16), column-major), and the render references `cloudRef` / `jointRef`
+ * ({ block, local }). `step()` allocates nothing (but the event objects handed to `onEvent`):
+ * the routes are precomputed per target, and plans (on requests, at the end of transitions, on
+ * `replan()`, and each step while a request waits for its blocks) only scan the transitions out
+ * of the current motion.
  */
 export class GraphPlayer {
 
 	constructor( pkg, options = {} ) {
 
 		this.pkg = pkg instanceof ViewerPackage ? pkg : new ViewerPackage( pkg );
-		const m = this.pkg.manifest;
-		this.manifest = m;
-		this.fps = m.fps;
-		this.isAvailable = options.isAvailable || ( () => true ); // (transition index) -> bool
-		this.onEvent = options.onEvent || null; // ({ type: 'switch-start'|'arrive', transition, motion })
-		const idx = ( id ) => this.pkg.motionIndex.get( id );
-		const M = m.motions.length;
-		const T = m.transitions.length;
-		this.M = M;
-		this.F = Int32Array.from( m.motions, ( mo ) => mo.frames );
-		this.start = Int32Array.from( m.motions, ( mo ) => mo.play.start );
-		this.end = Int32Array.from( m.motions, ( mo ) => mo.play.end );
-		this.hasLoop = m.motions.map( ( mo ) => !! mo.loop );
-		this.loopSplice = Int32Array.from( m.motions, ( mo ) => ( mo.loop && mo.loop.splice !== null && mo.loop.splice !== undefined ? mo.loop.splice : - 1 ) );
-		const sps = m.splices || [];
-		this.sN = Int32Array.from( sps, ( sp ) => sp.n );
-		this.sEdgeLoop = sps.map( ( sp ) => sp.edge === 'loop' );
-		this.sRepM = sps.map( ( sp ) => Int32Array.from( sp.replaced, ( r ) => idx( r[ 0 ] ) ) );
-		this.sRepF = sps.map( ( sp ) => Int32Array.from( sp.replaced, ( r ) => r[ 1 ] ) );
-		this.sExitM = Int32Array.from( sps, ( sp ) => idx( sp.exit[ 0 ] ) );
-		this.sExitF = Int32Array.from( sps, ( sp ) => sp.exit[ 1 ] );
-		this.tFrom = Int32Array.from( m.transitions, ( t ) => idx( t.from ) );
-		this.tTo = Int32Array.from( m.transitions, ( t ) => idx( t.to ) );
-		this.tP = Int32Array.from( m.transitions, ( t ) => t.from_frame );
-		this.tQ1 = Int32Array.from( m.transitions, ( t ) => t.to_frame );
-		this.tSplice = Int32Array.from( m.transitions, ( t ) => ( t.splice === null || t.splice === undefined ? - 1 : t.splice ) );
-		this.tN = Int32Array.from( this.tSplice, ( s ) => ( s >= 0 ? this.sN[ s ] : 0 ) );
-		this.tMatrix = m.transitions.map( ( t ) => ( t.alignment && t.alignment.matrix ? columnMajor( t.alignment.matrix ) : null ) );
-		this.out = m.motions.map( () => [] );
-		for ( let i = 0; i < T; i ++ ) this.out[ this.tFrom[ i ] ].push( i );
-		this._routes();
-
+		this.manifest = this.pkg.manifest;
+		this.fps = this.manifest.fps;
+		this.model = modelOf( this.pkg );
+		this.isAvailable = options.isAvailable || null; // (transition index) -> bool
+		this.onEvent = options.onEvent || null;
+		this._drawingTables();
 		this.world = new Float64Array( 16 );
-		this._scratch = new Float64Array( 16 );
+		this._product = new Float64Array( 16 );
 		this.cloudRef = { block: - 1, local: - 1 };
 		this.jointRef = { block: - 1, local: - 1 };
-		this.reset( 0 );
+		this.reset();
 
 	}
 
-	/** Start looping motion `mi` (index or id) at `frame` (default its loop start); clears any request. */
-	reset( mi = 0, frame = null ) {
+	// where each spliced frame of each edge is drawn from (edge numbers as the model's)
+	_drawingTables() {
 
-		if ( typeof mi === 'string' ) mi = this.motionIdx( mi );
+		const md = this.model;
+		const pkg = this.pkg;
+		const m = this.manifest;
+		const T = md.transitionCount;
+		const E = T + md.motionCount;
+		this.edgeSplice = new Int32Array( E ).fill( - 1 );
+		this.edgeFrameStart = new Int32Array( E + 1 ); // edge e's spliced frames are rows edgeFrameStart[e] .. +2n-1
+		for ( let e = 0; e < E; e ++ ) this.edgeFrameStart[ e + 1 ] = this.edgeFrameStart[ e ] + 2 * md.edgeHalfWidth[ e ];
+		const rows = this.edgeFrameStart[ E ];
+		this.splicedBlock = new Int32Array( rows ).fill( - 1 ); // the splice's block (its skeletons; its clouds with has_cloud)
+		this.splicedCloud = new Uint8Array( rows ); // 1: the splice block holds this frame's deformed cloud
+		this.capturedBlock = new Int32Array( rows ).fill( - 1 ); // the captured frame the spliced frame replaces
+		this.capturedLocal = new Int32Array( rows ).fill( - 1 );
+		const splices = m.splices || [];
+		for ( let e = 0; e < E; e ++ ) {
+
+			const n = md.edgeHalfWidth[ e ];
+			if ( n === 0 ) continue;
+			const owner = e < T ? m.transitions[ e ] : m.motions[ e - T ].loop;
+			const s = owner.splice === null || owner.splice === undefined ? - 1 : owner.splice;
+			const sp = s >= 0 ? splices[ s ] : null;
+			if ( sp && sp.replaced.length !== 2 * n ) throw new Error( `splice ${ s } has ${ sp.replaced.length } frames, its edge shows ${ 2 * n }: the package is inconsistent` );
+			this.edgeSplice[ e ] = sp ? s : - 1;
+			for ( let k = 0; k < 2 * n; k ++ ) {
+
+				const row = this.edgeFrameStart[ e ] + k;
+				let rm, rf;
+				if ( sp ) {
+
+					rm = pkg.motionIndex.get( sp.replaced[ k ][ 0 ] );
+					rf = sp.replaced[ k ][ 1 ];
+
+				} else {
+
+					rm = k < n ? md.edgeSource[ e ] : md.edgeTarget[ e ];
+					rf = k < n ? md.edgeEntry[ e ] + k : md.edgeTo[ e ] + k - n;
+
+				}
+
+				if ( rm !== undefined && rf >= 0 && rf < md.frames[ rm ] ) {
+
+					this.capturedBlock[ row ] = pkg.frameBlock[ rm ][ rf ];
+					this.capturedLocal[ row ] = pkg.frameLocal[ rm ][ rf ];
+
+				}
+
+				if ( sp ) {
+
+					this.splicedBlock[ row ] = pkg.spliceBlock[ s ];
+					this.splicedCloud[ row ] = sp.has_cloud ? 1 : 0;
+
+				}
+
+			}
+
+		}
+
+	}
+
+	/**
+	 * Stand at `frame` of motion `mi` (index or id; default frame: its loop start, lo without a
+	 * loop; no arguments: the package's start), world = identity, no request.
+	 */
+	reset( mi = null, frame = null ) {
+
+		const md = this.model;
+		if ( mi === null ) {
+
+			mi = md.startMotion;
+			frame = md.startFrame;
+
+		} else {
+
+			if ( typeof mi === 'string' ) mi = this.motionIdx( mi );
+			if ( frame === null ) frame = md.hasLoop[ mi ] ? md.edgeTo[ md.loopEdge( mi ) ] : md.lo[ mi ];
+
+		}
+
 		this.motion = mi;
-		this.frame = frame === null ? this.start[ mi ] : frame;
-		this.splice = - 1;
+		this.frame = frame;
+		this.edge = - 1;
 		this.spliceFrame = 0;
-		this.spliceTransition = - 1;
-		this.target = - 1; // final motion asked for
-		this.planned = - 1; // transition the player takes next
-		this.countdown = 0; // frames until the planned transition's first frame
-		this.plannedTotal = 0; // frames until the first frame of the route's last transition
-		this.frameCount = 0;
+		this.splice = - 1;
+		this.currentEdge = - 1; // the model's number of the edge being shown (-1: a captured frame)
+		this.standing = true; // false inside an edge (spliced frame k < 2n - 1 shown)
+		this.standMotion = mi;
+		this.standFrame = frame;
 		this.world.fill( 0 );
 		this.world[ 0 ] = this.world[ 5 ] = this.world[ 10 ] = this.world[ 15 ] = 1;
+		this.target = - 1; // the motion a visitor asked for
+		this.home = - 1; // the looped motion a motion without a loop heads for when idle
+		this.planned = - 1; // the transition taken next
+		this.countdown = 0; // steps until the planned transition's first frame
+		this.lastLooped = md.hasLoop[ mi ] ? mi : - 1; // the motion with a loop stood in last
+		this.frameCount = 0; // steps since reset
+		// where plans start from (_anchor): standing motion and frame, steps until standing there
+		this.anchorMotion = mi;
+		this.anchorFrame = frame;
+		this.anchorAhead = 0;
+		this._idleHome();
 		this._refs();
 
 	}
@@ -471,218 +1084,153 @@ export class GraphPlayer {
 
 	}
 
+	/** True while a visitor's request is not fulfilled yet. */
 	get pending() {
 
 		return this.target >= 0;
 
 	}
 
-	/** The motion being played or, inside a transition's splice, the one it leads to. */
+	/** The motion being played or, inside a transition, the one it leads to. */
 	get heading() {
 
-		return this.spliceTransition >= 0 ? this.tTo[ this.spliceTransition ] : this.motion;
+		const e = this.currentEdge;
+		return ! this.standing && e >= 0 && e < this.model.transitionCount ? this.model.edgeTarget[ e ] : this.motion;
 
 	}
 
-	/** True when motion `mi` can be reached from here by some route. */
+	// the anchor of plans: standing at (m, f), or inside an edge r = span - k steps before standing at its land
+	_anchor() {
+
+		const md = this.model;
+		if ( this.standing ) {
+
+			this.anchorMotion = this.standMotion;
+			this.anchorFrame = this.standFrame;
+			this.anchorAhead = 0;
+
+		} else {
+
+			const e = this.currentEdge;
+			this.anchorMotion = md.edgeTarget[ e ];
+			this.anchorFrame = md.edgeLand[ e ];
+			this.anchorAhead = md.edgeSpan[ e ] - this.spliceFrame;
+
+		}
+
+	}
+
+	/** True when motion `mi` can be reached from here by some route (blocks still loading or not). */
 	canReach( mi ) {
 
-		const a = this.heading;
-		return a === mi || this.out[ a ].some( ( i ) => this.G[ mi ][ i ] < Infinity );
+		if ( typeof mi === 'string' ) mi = this.motionIdx( mi );
+		if ( mi === this.heading ) return true;
+		this._anchor();
+		return this.model.best( mi, this.anchorMotion, this.anchorFrame, this.anchorAhead ) >= 0;
 
 	}
 
 	/**
-	 * Ask to switch to motion `id` (index or id).
+	 * Ask for motion `id` (index or id). A request for the motion being played (inside a
+	 * transition: the one it leads to) cancels any pending one.
 	 *
-	 * @returns {{ok: boolean, waitFrames: number, waitSeconds: number, firstFrames: number, transition: number, route: number[]}}
-	 *   waitFrames: frames from now to the first frame of the route's last transition (the core's
-	 *   switch-latency measure); firstFrames: to the first transition's first frame; ok false when
-	 *   the motion cannot be reached from here (or not yet: its frames are still loading).
+	 * @returns {{ok: boolean, waitFrames: number, waitSeconds: number, firstFrames: number, frameWaitFrames: number,
+	 *   transition: number, route: number[], transitions: number[]}}
+	 *   waitFrames: steps until the target's loop (its first frame without a loop; the spec's
+	 *   wait), waitSeconds the same in seconds; frameWaitFrames: until the target's first frame;
+	 *   firstFrames: until the first transition's first frame; route: the motions passed
+	 *   (indices, from here to the target), transitions: the route's transitions. ok false (and
+	 *   -1s) when the motion cannot be reached from here, or not yet (its blocks are loading); the
+	 *   request stays pending then.
 	 */
 	request( id ) {
 
 		const mi = typeof id === 'string' ? this.motionIdx( id ) : id;
 		if ( mi === this.heading ) {
 
-			this.target = this.spliceTransition >= 0 ? mi : - 1;
+			this.target = - 1;
+			this.home = - 1;
 			this.planned = - 1;
-			return { ok: true, waitFrames: 0, waitSeconds: 0, firstFrames: 0, transition: - 1, route: [ mi ] };
+			this._idleHome();
+			return { ok: true, waitFrames: 0, waitSeconds: 0, firstFrames: 0, frameWaitFrames: 0, transition: - 1, route: [ mi ], transitions: [] };
 
 		}
 
 		this.target = mi;
+		this.home = - 1;
 		this._plan();
-		const ok = this.planned >= 0;
+		const p = this.planned >= 0 ? this.model.plan( mi, this.anchorMotion, this.anchorFrame, this.anchorAhead, this.isAvailable ) : null;
+		if ( ! p ) return { ok: false, waitFrames: - 1, waitSeconds: - 1, firstFrames: - 1, frameWaitFrames: - 1, transition: - 1, route: [], transitions: [] };
+		const md = this.model;
 		return {
-			ok,
-			waitFrames: ok ? this.plannedTotal : - 1,
-			waitSeconds: ok ? this.plannedTotal / this.fps : - 1,
-			firstFrames: ok ? this.countdown : - 1,
-			transition: this.planned,
-			route: ok ? this._route( this.planned, mi ) : [],
+			ok: true,
+			waitFrames: p.wait,
+			waitSeconds: p.wait / this.fps,
+			firstFrames: p.firstWait,
+			frameWaitFrames: p.frameWait,
+			transition: p.transition,
+			route: [ md.edgeSource[ p.route[ 0 ] ], ...p.route.map( ( k ) => md.edgeTarget[ k ] ) ],
+			transitions: p.route,
 		};
 
 	}
 
-	/** Plan again (e.g. when more of the package has arrived). */
+	/** Plan again (when more of the package has arrived: transitions may have become available). */
 	replan() {
 
-		if ( this.target >= 0 ) this._plan();
+		if ( this.target >= 0 || this.home >= 0 ) this._plan();
+		else this._idleHome();
 
 	}
 
-	/** Cancel a pending request (keeps playing the current motion). */
+	/** Cancel a pending request (keeps playing; a motion without a loop heads home). */
 	cancel() {
 
 		this.target = - 1;
+		this.home = - 1;
 		this.planned = - 1;
-
-	}
-
-	/** Advance one frame. Returns this (read motion/frame/splice/cloudRef/jointRef). */
-	step() {
-
-		this.frameCount ++;
-		if ( this.planned >= 0 && this.countdown <= 1 ) {
-
-			this._begin( this.planned );
-
-		} else {
-
-			if ( this.planned >= 0 ) this.countdown --;
-			this._advance();
-
-		}
-
-		if ( this.target >= 0 && this.planned < 0 && this.spliceTransition < 0 ) this._plan();
-		this._refs();
-		return this;
-
-	}
-
-	// ------------------------------------------------------------------ timing (as the core)
-	// frames advanced from showing frame f until showing frame g of motion m (Infinity: never)
-	_wait( m, f, g ) {
-
-		const s = this.start[ m ];
-		const e = this.end[ m ];
-		if ( this.hasLoop[ m ] && f >= s && f <= e ) {
-
-			if ( g < s || g > e ) return Infinity;
-			const L = e - s + 1;
-			return ( ( ( g - f ) % L ) + L ) % L;
-
-		}
-
-		if ( this.hasLoop[ m ] && f < s ) return g >= f ? g - f : Infinity;
-		return f <= g && g < this.F[ m ] ? g - f : Infinity;
-
-	}
-
-	// frames from showing frame f of motion m until the first frame of transition i, at least minFirst
-	_event( m, f, i, minFirst ) {
-
-		const w = this._wait( m, f, this.tP[ i ] );
-		if ( w === Infinity ) return Infinity;
-		let first = w - this.tN[ i ] + 1;
-		if ( first < minFirst ) {
-
-			if ( ! ( this.hasLoop[ m ] && f >= this.start[ m ] && f <= this.end[ m ] ) ) return Infinity;
-			first += this.end[ m ] - this.start[ m ] + 1; // the next lap (once, as the core counts)
-
-		}
-
-		return first;
-
-	}
-
-	// G[b][e]: frames from the first frame of transition e to the first frame of the route's
-	// last transition into b (Dijkstra backwards from the transitions into b); NEXT[b][e]: the next one
-	_routes() {
-
-		const T = this.tP.length;
-		this.G = [];
-		this.NEXT = [];
-		for ( let b = 0; b < this.M; b ++ ) {
-
-			const g = new Float64Array( T ).fill( Infinity );
-			const next = new Int32Array( T ).fill( - 1 );
-			const done = new Uint8Array( T );
-			for ( let i = 0; i < T; i ++ ) if ( this.tTo[ i ] === b ) g[ i ] = 0;
-			for ( ;; ) {
-
-				let i = - 1;
-				for ( let k = 0; k < T; k ++ ) if ( ! done[ k ] && g[ k ] < Infinity && ( i < 0 || g[ k ] < g[ i ] ) ) i = k;
-				if ( i < 0 ) break;
-				done[ i ] = 1;
-				const src = this.tFrom[ i ];
-				for ( let e = 0; e < T; e ++ ) {
-
-					if ( this.tTo[ e ] !== src || this.tTo[ e ] === b ) continue;
-					const n = this.tN[ e ];
-					const ev = this._event( src, this.tQ1[ e ], i, Math.max( 2 * n - 1, 0 ) - n + 1 );
-					const nd = n + ev + g[ i ];
-					if ( nd < g[ e ] ) {
-
-						g[ e ] = nd;
-						next[ e ] = i;
-
-					}
-
-				}
-
-			}
-
-			this.G.push( g );
-			this.NEXT.push( next );
-
-		}
-
-	}
-
-	// where the player is, for planning: motion, frame, frames until that frame, least first-frame wait
-	_position() {
-
-		const s = this.splice;
-		if ( s < 0 ) return this._pos( this.motion, this.frame, 0, 1 );
-		const k = this.spliceFrame;
-		const n = this.sN[ s ];
-		if ( this.sEdgeLoop[ s ] ) return this._pos( this.sRepM[ s ][ k ], this.sRepF[ s ][ k ], 0, 1 );
-		if ( k >= n ) return this._pos( this.sRepM[ s ][ k ], this.sRepF[ s ][ k ], 0, 2 * n - k );
-		return this._pos( this.sRepM[ s ][ n ], this.sRepF[ s ][ n ], n - k, n );
-
-	}
-
-	_pos( m, f, offset, minFirst ) {
-
-		this.pm = m;
-		this.pf = f;
-		this.pOffset = offset;
-		this.pMin = minFirst;
-		return this;
+		this._idleHome();
 
 	}
 
 	_plan() {
 
+		const goal = this.target >= 0 ? this.target : this.home;
 		this.planned = - 1;
-		if ( this.target < 0 ) return;
-		this._position();
-		if ( this.pm === this.target ) return;
+		if ( goal < 0 ) return;
+		this._anchor();
+		const md = this.model;
+		const u = md.best( goal, this.anchorMotion, this.anchorFrame, this.anchorAhead, this.isAvailable );
+		if ( u >= 0 ) {
+
+			this.planned = u;
+			this.countdown = this.anchorAhead + md.wait( this.anchorMotion, this.anchorFrame, md.edgeEntry[ u ] );
+
+		}
+
+	}
+
+	// standing in a motion without a loop and asked for nothing: plan the way home
+	_idleHome() {
+
+		const md = this.model;
+		if ( this.target >= 0 || this.home >= 0 || ! this.standing || md.hasLoop[ this.standMotion ] ) return;
+		const m = this.standMotion;
+		const f = this.standFrame;
 		let best = - 1;
-		let bestFirst = Infinity;
-		let bestTotal = Infinity;
-		for ( const i of this.out[ this.pm ] ) {
+		let bestTotal = INF;
+		if ( this.lastLooped >= 0 && md.best( this.lastLooped, m, f, 0, this.isAvailable ) >= 0 ) best = this.lastLooped;
+		if ( best < 0 ) {
 
-			const g = this.G[ this.target ][ i ];
-			if ( g === Infinity || ! this.isAvailable( i ) ) continue;
-			const first = this.pOffset + this._event( this.pm, this.pf, i, this.pMin );
-			if ( first + g < bestTotal ) {
+			for ( let b = 0; b < md.motionCount; b ++ ) {
 
-				bestTotal = first + g;
-				bestFirst = first;
-				best = i;
+				if ( b === m || ! md.hasLoop[ b ] ) continue;
+				if ( md.best( b, m, f, 0, this.isAvailable ) >= 0 && md.bestTotal < bestTotal ) {
+
+					best = b;
+					bestTotal = md.bestTotal;
+
+				}
 
 			}
 
@@ -690,123 +1238,145 @@ export class GraphPlayer {
 
 		if ( best >= 0 ) {
 
-			this.planned = best;
-			this.countdown = bestFirst;
-			this.plannedTotal = bestTotal;
-
-		}
-
-	}
-
-	_route( first, target ) {
-
-		const route = [ this.tFrom[ first ], this.tTo[ first ] ];
-		for ( let e = first; this.tTo[ e ] !== target; ) {
-
-			e = this.NEXT[ target ][ e ];
-			route.push( this.tTo[ e ] );
-
-		}
-
-		return route;
-
-	}
-
-	// ------------------------------------------------------------------ playing
-	_begin( i ) {
-
-		this.planned = - 1;
-		this._emit( 'switch-start', i );
-		const s = this.tSplice[ i ];
-		if ( s < 0 ) {
-
-			this._align( i );
-			this._land( i, this.tTo[ i ], this.tQ1[ i ] );
-
-		} else {
-
-			this.splice = s;
-			this.spliceFrame = 0;
-			this.spliceTransition = i;
-			this.frame = - 1;
-			if ( this.sN[ s ] === 0 ) this._align( i );
-			if ( this.target >= 0 && this.target !== this.tTo[ i ] ) this._plan();
-
-		}
-
-	}
-
-	_advance() {
-
-		const s = this.splice;
-		if ( s >= 0 ) {
-
-			if ( this.spliceFrame + 1 < 2 * this.sN[ s ] ) {
-
-				this.spliceFrame ++;
-				// from the n-th spliced frame on, frames are in the target's coordinates
-				if ( this.spliceTransition >= 0 && this.spliceFrame === this.sN[ s ] ) this._align( this.spliceTransition );
-				return;
-
-			}
-
-			const t = this.spliceTransition;
-			this.splice = - 1;
-			this.spliceFrame = 0;
-			this.spliceTransition = - 1;
-			if ( t >= 0 ) this._land( t, this.sExitM[ s ], this.sExitF[ s ] );
-			else this._enter( this.sExitM[ s ], this.sExitF[ s ] );
-			return;
-
-		}
-
-		const m = this.motion;
-		const f = this.frame;
-		const nf = nextFrame( f, this.start[ m ], this.end[ m ], this.F[ m ] );
-		const ls = this.loopSplice[ m ];
-		if ( ls >= 0 && nf === f + 1 && nf === this.sRepF[ ls ][ 0 ] && this.pkg.spliceReady( ls ) ) {
-
-			this.splice = ls;
-			this.spliceFrame = 0;
-			this.frame = - 1;
-			return;
-
-		}
-
-		this.frame = nf;
-
-	}
-
-	_enter( m, f ) {
-
-		this.motion = m;
-		this.frame = f < this.F[ m ] ? f : this.start[ m ];
-
-	}
-
-	_land( t, m, f ) {
-
-		this._enter( m, f );
-		if ( this.target === m ) {
-
-			this.target = - 1;
-			this._emit( 'arrive', t );
-
-		} else if ( this.target >= 0 && this.planned < 0 ) {
-
+			this.home = best;
 			this._plan();
 
 		}
 
 	}
 
-	// world = world * alignment(t): the target's coordinates mapped into the source's
-	_align( t ) {
+	/** Advance one frame. Returns this (read motion/frame/edge/spliceFrame/cloudRef/jointRef/world). */
+	step() {
 
-		const a = this.tMatrix[ t ];
+		const md = this.model;
+		this.frameCount ++;
+		if ( ! this.standing ) { // inside an edge
+
+			if ( this.planned >= 0 ) this.countdown --;
+			const e = this.currentEdge;
+			const n = md.edgeHalfWidth[ e ];
+			this.spliceFrame ++;
+			if ( this.spliceFrame === n ) this._align( e );
+			if ( this.spliceFrame === 2 * n - 1 ) this._standAfter( e );
+			this._refs();
+			return this;
+
+		}
+
+		const m = this.standMotion;
+		const f = this.standFrame;
+		if ( this.target >= 0 && this.planned < 0 ) this._plan(); // a plan may have become possible (blocks)
+		if ( this.planned >= 0 ) this.countdown --;
+		const u = this.planned;
+		const leaves = u >= 0 && md.edgeSource[ u ] === m;
+		const loop = md.loopEdge( m );
+		if ( leaves && md.edgeEntry[ u ] === f + 1 ) {
+
+			this._take( u );
+
+		} else if ( loop >= 0 && md.edgeEntry[ loop ] === f + 1 && ! ( leaves && md.edgeEntry[ u ] > f + 1 ) ) {
+
+			this._take( loop );
+
+		} else if ( f + 1 <= md.hi[ m ] ) {
+
+			this._show( m, f + 1 );
+
+		} else {
+
+			this._show( m, loop >= 0 ? md.edgeTo[ loop ] : md.lo[ m ] );
+			this._idleHome(); // back at lo, a motion without a loop may now wait for an exit it had passed
+
+		}
+
+		this._refs();
+		return this;
+
+	}
+
+	_show( m, f ) {
+
+		this.motion = m;
+		this.frame = f;
+		this.edge = - 1;
+		this.spliceFrame = 0;
+		this.splice = - 1;
+		this.currentEdge = - 1;
+		this.standing = true;
+		this.standMotion = m;
+		this.standFrame = f;
+		if ( this.model.hasLoop[ m ] ) this.lastLooped = m;
+
+	}
+
+	_take( e ) {
+
+		const md = this.model;
+		const T = md.transitionCount;
+		if ( e < T ) {
+
+			this.planned = - 1;
+			this._emit( 'switch-start', e );
+
+		}
+
+		this.currentEdge = e;
+		this.edge = e < T ? e : - ( e - T + 2 );
+		this.spliceFrame = 0;
+		this.frame = - 1;
+		this.splice = this.edgeSplice[ e ];
+		this.motion = md.edgeTarget[ e ];
+		this.standing = false;
+		if ( md.edgeHalfWidth[ e ] === 0 ) {
+
+			this._align( e );
+			this.frame = md.edgeTo[ e ];
+			this._standAfter( e );
+
+		}
+
+	}
+
+	_standAfter( e ) {
+
+		const md = this.model;
+		const b = md.edgeTarget[ e ];
+		this.standing = true;
+		this.standMotion = b;
+		this.standFrame = md.edgeLand[ e ];
+		if ( md.hasLoop[ b ] ) this.lastLooped = b;
+		if ( md.edgeSource[ e ] !== b ) { // the end of a transition
+
+			if ( this.target === b ) {
+
+				this.target = - 1;
+				this._emit( 'arrive', e );
+
+			}
+
+			if ( this.home === b ) this.home = - 1;
+			if ( this.target >= 0 || this.home >= 0 ) {
+
+				this._plan();
+
+			} else {
+
+				this.planned = - 1;
+				this._idleHome();
+
+			}
+
+		}
+
+	}
+
+	// world = world * alignment(e): the edge target's coordinates mapped into its source's
+	_align( e ) {
+
+		const a = this.model.edgeMatrix[ e ];
 		if ( ! a ) return;
 		const w = this.world;
-		const o = this._scratch;
+		const o = this._product;
 		for ( let c = 0; c < 4; c ++ ) for ( let r = 0; r < 4; r ++ ) {
 
 			let v = 0;
@@ -819,38 +1389,35 @@ export class GraphPlayer {
 
 	}
 
+	// cloudRef / jointRef of the shown frame. A spliced frame is drawn from its splice's block
+	// (skeleton; cloud too when the splice has deformed clouds, else the captured frame it
+	// replaces); while that block has not arrived, or for an edge without a splice, the captured
+	// frame it replaces is shown whole (same timing, no spliced pose).
 	_refs() {
 
 		const pkg = this.pkg;
-		const s = this.splice;
-		if ( s >= 0 ) {
-
-			const k = this.spliceFrame;
-			const sb = pkg.spliceBlock[ s ];
-			this.jointRef.block = sb;
-			this.jointRef.local = k;
-			const blk = pkg.blocks[ sb ];
-			if ( this.manifest.splices[ s ].has_cloud ) {
-
-				this.cloudRef.block = sb;
-				this.cloudRef.local = k;
-
-			} else {
-
-				// no deformed cloud: the captured frame under the splice
-				const rm = this.sRepM[ s ][ k ];
-				const rf = this.sRepF[ s ][ k ];
-				this.cloudRef.block = pkg.frameBlock[ rm ][ rf ];
-				this.cloudRef.local = pkg.frameLocal[ rm ][ rf ];
-
-			}
-
-			if ( ! blk ) this.jointRef.block = - 1;
-
-		} else {
+		if ( this.frame >= 0 ) {
 
 			this.cloudRef.block = this.jointRef.block = pkg.frameBlock[ this.motion ][ this.frame ];
 			this.cloudRef.local = this.jointRef.local = pkg.frameLocal[ this.motion ][ this.frame ];
+			return;
+
+		}
+
+		const k = this.spliceFrame;
+		const row = this.edgeFrameStart[ this.currentEdge ] + k;
+		const sb = this.splicedBlock[ row ];
+		if ( sb >= 0 && pkg.blocks[ sb ] !== null ) {
+
+			this.jointRef.block = sb;
+			this.jointRef.local = k;
+			this.cloudRef.block = this.splicedCloud[ row ] ? sb : this.capturedBlock[ row ];
+			this.cloudRef.local = this.splicedCloud[ row ] ? k : this.capturedLocal[ row ];
+
+		} else {
+
+			this.cloudRef.block = this.jointRef.block = this.capturedBlock[ row ];
+			this.cloudRef.local = this.jointRef.local = this.capturedLocal[ row ];
 
 		}
 
@@ -858,7 +1425,7 @@ export class GraphPlayer {
 
 	_emit( type, transition ) {
 
-		if ( this.onEvent ) this.onEvent( { type, transition, motion: this.tTo[ transition ], frameCount: this.frameCount } );
+		if ( this.onEvent ) this.onEvent( { type, transition, motion: this.model.edgeTarget[ transition ], frameCount: this.frameCount } );
 
 	}
 
@@ -872,26 +1439,40 @@ function columnMajor( rows ) {
 
 }
 
-/**
- * Waits (frames, Infinity where unreachable) of a request made at every frame of `from`'s loop
- * (its whole motion without a loop), to motion `to`, as the player computes them.
- */
-export function requestWaits( pkg, from, to ) {
+// one model per package (requestWaits is called for many pairs)
+const models = new WeakMap();
 
-	const player = new GraphPlayer( pkg );
-	const a = player.motionIdx( from );
-	const s = player.hasLoop[ a ] ? player.start[ a ] : 0;
-	const e = player.hasLoop[ a ] ? player.end[ a ] : player.F[ a ] - 1;
-	const waits = [];
-	for ( let f = s; f <= e; f ++ ) {
+function modelOf( pkg ) {
 
-		player.reset( a, f );
-		const r = player.request( to );
-		waits.push( r.ok ? r.waitFrames : Infinity );
+	let md = models.get( pkg );
+	if ( ! md ) {
+
+		md = modelFromManifest( pkg.manifest );
+		models.set( pkg, md );
 
 	}
 
-	return waits;
+	return md;
+
+}
+
+/**
+ * Waits of a request for `to` made at every tap moment of `from`'s idle playing (docs "Switch
+ * latency": each step of one pass of its loop, or standing at each frame lo..hi without a loop),
+ * in the order of `PlaybackModel.taps`; Infinity where `to` cannot be reached. Steps until the
+ * target's loop (the request's waitFrames), or with `{ frame: true }` until its first frame
+ * (frameWaitFrames). `pkg`: a ViewerPackage (or a GraphPlayer); motions by index or id.
+ */
+export function requestWaits( pkg, from, to, { frame = false } = {} ) {
+
+	const p = pkg instanceof GraphPlayer ? pkg.pkg : pkg;
+	const md = modelOf( p );
+	const idx = ( id ) => ( typeof id === 'string' ? p.motionIndex.get( id ) : id );
+	const a = idx( from );
+	const b = idx( to );
+	if ( a === b ) return md.taps( a ).map( () => 0 );
+	const w = md.tapWaits( a, b );
+	return Array.from( frame ? w.frameWait : w.wait );
 
 }
 

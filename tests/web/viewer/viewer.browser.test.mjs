@@ -6,6 +6,7 @@ import { join } from 'node:path';
 import { REPO } from './fixture.mjs';
 import { startKinegraph } from './kinegraph-server.mjs';
 import { launch, tabletContext } from './browser.mjs';
+import { modelFromManifest } from '../../../viewer/src/player.js';
 
 const ART = join( REPO, 'artifacts', 'viewer' );
 
@@ -61,6 +62,29 @@ test( 'a share link shows the figure, and a tap switches motion within the annou
 		assert.equal( await page.locator( '#title' ).textContent(), 'Exercise corner' );
 		assert.equal( await page.locator( '#motions button' ).first().textContent(), server.share.motions[ 0 ].name );
 
+		// record every step the player shows from here on, and the plan the tap makes
+		await page.evaluate( () => {
+
+			const p = globalThis.kinegraph.player;
+			const rec = globalThis.__rec = { steps: [], request: null };
+			const step = p.step.bind( p );
+			const request = p.request.bind( p );
+			p.step = () => {
+
+				step();
+				rec.steps.push( [ p.frameCount, p.motion, p.frame, p.currentEdge, p.spliceFrame ] );
+				return p;
+
+			};
+			p.request = ( id ) => {
+
+				const r = request( id );
+				if ( ! rec.request ) rec.request = { at: p.frameCount, ...r };
+				return r;
+
+			};
+
+		} );
 		// tap a motion reachable from here: the button shows the pending switch, which happens after the announced wait
 		const target = page.locator( '#motions button:not(.current):not([disabled])' ).first();
 		const id = await target.getAttribute( 'data-motion' );
@@ -70,10 +94,29 @@ test( 'a share link shows the figure, and a tap switches motion within the annou
 		if ( req.waitFrames > 3 ) assert.equal( await page.locator( '#motions button.pending' ).count(), 1 );
 		await page.waitForFunction( ( m ) => globalThis.kinegraph.state.lastArrival && globalThis.kinegraph.state.lastArrival.motion === m, id, { timeout: 20000 } );
 		const arr = await page.evaluate( () => globalThis.kinegraph.state.lastArrival );
-		const n = await page.evaluate( () => globalThis.kinegraph.player.manifest.splices[ 0 ].n );
-		// the last transition's first spliced frame comes waitFrames frames after the tap, then its
-		// 2n spliced frames; the figure is in the new motion's own frames on the frame after them
-		assert.equal( arr.framesPlayed - req.framesPlayed, req.waitFrames + 2 * n - 1 );
+		// the announced waits are what the tablet played: the target's first frame frameWaitFrames
+		// steps after the tap, its loop waitFrames steps after it (the playback model of the manifest)
+		await page.waitForFunction( ( w ) => globalThis.__rec.steps.length && globalThis.__rec.steps[ globalThis.__rec.steps.length - 1 ][ 0 ] - globalThis.__rec.request.at >= w, req.waitFrames, { timeout: 20000 } );
+		const rec = await page.evaluate( () => globalThis.__rec );
+		const md = modelFromManifest( await page.evaluate( () => globalThis.kinegraph.player.manifest ) );
+		const b = await page.evaluate( ( m ) => globalThis.kinegraph.player.motionIdx( m ), id );
+		const L = md.loopEdge( b );
+		let frameAt = - 1, loopAt = - 1;
+		for ( const [ count, motion, frame, edge, k ] of rec.steps ) {
+
+			const f = frame >= 0 ? frame : ( k >= md.edgeHalfWidth[ edge ] ? md.edgeTo[ edge ] + k - md.edgeHalfWidth[ edge ] : - 1 );
+			if ( count <= rec.request.at || motion !== b || f < 0 ) continue;
+			if ( frameAt < 0 ) frameAt = count - rec.request.at;
+			if ( loopAt < 0 && ( L < 0 || ( f >= md.edgeTo[ L ] && f <= md.edgeFrom[ L ] ) ) ) loopAt = count - rec.request.at;
+
+		}
+
+		assert.equal( rec.request.waitFrames, req.waitFrames );
+		assert.deepEqual( [ frameAt, loopAt ], [ rec.request.frameWaitFrames, rec.request.waitFrames ] );
+		// fulfilled at the end of the route's last transition (its span after its first frame),
+		// while that step is being played (the page counts it once it is done)
+		const last = rec.request.transitions[ rec.request.transitions.length - 1 ];
+		assert.equal( arr.framesPlayed - req.framesPlayed, rec.request.frameWaitFrames - md.edgeHalfWidth[ last ] + md.edgeSpan[ last ] - 1 );
 		assert.equal( await page.locator( '#motions button.current' ).getAttribute( 'data-motion' ), id );
 		await page.screenshot( { path: join( ART, 'tablet-after-switch.png' ) } );
 		assert.deepEqual( errors, [] );
