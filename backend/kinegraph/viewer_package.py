@@ -1,8 +1,9 @@
 """The viewer package: what the tablet downloads to play a published motion graph.
 
 A package is a ``manifest.json`` and a few binary blocks (``b000.bin`` ...), see
-``backend/docs/viewer-package.md``. It holds only the frames the player can show: each motion's
-playable loop, the frames a transition lands on before it joins the target's loop, and the
+``backend/docs/viewer-package.md``. It holds only the frames the player can show — each motion's
+range lo..hi of the playback model (``kinegraph.motion.playback``: the loop, the frames a
+transition lands on before it, those a player plays through after it toward an exit) — and the
 spliced frames of each junction. Cloud positions are quantised to 8 (or 16) bit integers inside
 each frame's bounding box, so the GPU dequantises them with one pair of uniforms per frame.
 
@@ -21,9 +22,12 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from kinegraph.motion.joints import KINECT_V1_BONES
+from kinegraph.motion.playback import model_from_graph_json
 from kinegraph.motion.types import Motion
 
-FORMAT = "kinegraph.viewer/1"
+FORMAT = "kinegraph.viewer/2"
+#: formats the decoder reads (the blocks are the same; /1 manifests predate the /2 playback model)
+FORMATS = ("kinegraph.viewer/1", FORMAT)
 MANIFEST = "manifest.json"
 _ALIGN = 4
 
@@ -85,59 +89,27 @@ class SpliceFrames:
 
 
 # ---------------------------------------------------------------------------------- playback
-def play_range(motion: Mapping[str, Any]) -> tuple[int, int]:
-    """The frames a looping player cycles through: the loop, or the whole motion without one."""
-    loop = motion.get("loop")
-    if loop:
-        return int(loop["start"]), int(loop["end"])
-    return 0, int(motion["frames"]) - 1
-
-
-def next_frame(f: int, start: int, end: int, frames: int) -> int:
-    """The frame shown after ``f`` while looping ``start..end`` (graph.json semantics).
-
-    After ``end`` comes ``start``; a frame past the loop plays on to the motion's last frame and
-    then wraps to ``start`` too.
-    """
-    if f == end or f >= frames - 1:
-        return start
-    return f + 1
-
-
 def shown_frames(graph: Mapping[str, Any], splices: Sequence[SpliceFrames] = ()) -> dict[str, np.ndarray]:
     """Frames of each motion the player can show.
 
     Parameters
     ----------
     graph : dict
-        graph.json (``motions`` with ``frames`` and ``loop``, ``transitions``).
+        graph.json (format /2, or /1 read as /2): ``motions``, ``transitions``, ``start``.
     splices : sequence of SpliceFrames
-        The junctions' spliced frames. After a transition's splice the player continues at
-        ``to_frame + n`` and plays on into the target's loop; the frames on the way are kept.
-        For a splice without deformed clouds the frames it replaces are kept too.
+        The junctions' spliced frames; for a splice without deformed clouds the frames it
+        replaces are kept too (the player shows their clouds under the spliced skeleton).
 
     Returns
     -------
     dict of str to ndarray of int
-        Motion id -> sorted unique frame numbers.
+        Motion id -> sorted unique frame numbers: the playback model's range lo..hi of each
+        motion (docs/graph-json.md "Shown range"), plus those replaced frames.
     """
     gm = list(graph["motions"])
     ids = [m["id"] for m in gm]
-    motions = {m["id"]: m for m in gm}
-    n_of = {sp.index: sp.n for sp in splices if sp.edge == "transition"}
-    shown: dict[str, set[int]] = {}
-    for mid, m in motions.items():
-        s, e = play_range(m)
-        shown[mid] = set(range(s, e + 1))
-    for i, t in enumerate(graph.get("transitions", [])):
-        b = motions[t["to"]]
-        s, e = play_range(b)
-        f = int(t["to_frame"]) + n_of.get(i, 0)
-        if f >= int(b["frames"]):  # the splice ends the motion: continue in the loop
-            f = s
-        while f not in shown[b["id"]]:  # loop frames are all in: this ends at the loop at the latest
-            shown[b["id"]].add(f)
-            f = next_frame(f, s, e, int(b["frames"]))
+    model = model_from_graph_json(graph)
+    shown: dict[str, set[int]] = {mid: set(range(model.lo[i], model.hi[i] + 1)) for i, mid in enumerate(ids)}
     for sp in splices:
         if sp.points is None:
             for mi, f in np.asarray(sp.replaced).tolist():
@@ -160,17 +132,19 @@ def _runs(frames: np.ndarray, limit: int) -> list[tuple[int, int]]:
 
 
 def motion_order(graph: Mapping[str, Any]) -> list[str]:
-    """Motion ids in breadth-first order from the first motion along transitions (the loading order).
+    """Motion ids in breadth-first order from the start motion along transitions (the loading order).
 
-    Motions not reachable from the first come last, in graph order.
+    Motions not reachable from the start come last, in graph order.
     """
     ids = [m["id"] for m in graph["motions"]]
     if not ids:
         return []
+    model = model_from_graph_json(graph)
+    first = ids[model.start[0]]
     out_edges: dict[str, list[str]] = {i: [] for i in ids}
     for t in graph.get("transitions", []):
         out_edges[t["from"]].append(t["to"])
-    seen, order, queue = {ids[0]}, [], deque([ids[0]])
+    seen, order, queue = {first}, [], deque([first])
     while queue:
         m = queue.popleft()
         order.append(m)
@@ -182,23 +156,17 @@ def motion_order(graph: Mapping[str, Any]) -> list[str]:
 
 
 # ---------------------------------------------------------------------------------- switch latency
-def graph_latency(graph: Mapping[str, Any], n: int) -> list[dict[str, Any]]:
-    """The core's switch-latency figures (``kinegraph.motion.quality.switch_latency``) of a graph.json.
+def graph_latency(graph: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The core's switch-latency figures (``kinegraph.motion.playback``) of a graph.json.
 
     For graphs that did not come from ``build_graph`` (hand-made, edited); a GraphResult
     carries the same list in ``quality["latency"]``.
     """
-    from kinegraph.motion.loops import Loop
-    from kinegraph.motion.quality import switch_latency
-    from kinegraph.motion.transitions import Transition
-
     gm = list(graph["motions"])
     ids = [m["id"] for m in gm]
-    loops = [Loop(int(m["loop"]["start"]) - 1, int(m["loop"]["end"]), float(m["loop"].get("cost") or 0.0)) if m.get("loop") else None for m in gm]
-    trs = [Transition(ids.index(t["from"]), ids.index(t["to"]), int(t["from_frame"]), int(t["to_frame"]) - 1, float(t.get("cost") or 0.0))
-           for t in graph.get("transitions", [])]
-    lat = switch_latency([int(m["frames"]) for m in gm], loops, trs, int(n), float(graph["fps"]))
-    return [{"from": ids[a], "to": ids[b], **v} for (a, b), v in sorted(lat.items())]
+    lat = model_from_graph_json(graph).latency(float(graph["fps"]))
+    return [{"from": ids[a], "to": ids[b], **{k: ([ids[x] for x in v] if k == "via" else v) for k, v in d.items()}}
+            for (a, b), d in sorted(lat.items())]
 
 
 # ---------------------------------------------------------------------------------- quantisation
@@ -520,7 +488,17 @@ def encode_graph(
         if sp.edge == "loop" and not gm[sp.index].get("loop"):
             raise ValueError(f"splice {k} is for the loop of motion {ids[sp.index]!r}, which has no loop")
         by_edge[(sp.edge, sp.index)] = k
-    shown = shown_frames({"motions": gm, "transitions": transitions}, splices)
+    # each edge's half-width: graph.json /2 says it; for a graph that does not, its splice does
+    half = {key: splices[k].n for key, k in by_edge.items()}
+    gm = [dict(m, loop=dict(m["loop"], n=m["loop"].get("n", half.get(("loop", i), 0)))) if m.get("loop") else m for i, m in enumerate(gm)]
+    transitions = [dict(t, n=t.get("n", half.get(("transition", i), 0))) for i, t in enumerate(transitions)]
+    for key, k in by_edge.items():
+        stated = gm[key[1]]["loop"]["n"] if key[0] == "loop" else transitions[key[1]]["n"]
+        if int(stated) != splices[k].n:
+            raise ValueError(f"splice {k} of {key[0]} {key[1]} has n = {splices[k].n}, but the graph says n = {stated}")
+    playback = {"fps": graph["fps"], "motions": gm, "transitions": transitions, "start": graph.get("start")}
+    model = model_from_graph_json(playback)
+    shown = shown_frames(playback, splices)
     by_id = dict(zip(ids, motions))
     index_of = {mid: k for k, mid in enumerate(ids)}
 
@@ -566,13 +544,14 @@ def encode_graph(
         splice_block[k] = len(blocks)
         add_block({"kind": "splice", "splice": k, "count": c}, data, table, errs)
 
-    # Loading order: the first motion's loop first, then its loop splice; then, motion by motion in
+    # Loading order: the start motion's loop first, then its loop splice; then, motion by motion in
     # breadth-first order, the splices of the transitions into it, its frames, its loop splice.
-    # Splices into the first motion come last.
-    order = motion_order({"motions": gm, "transitions": transitions})
+    # Splices into the start motion come last.
+    order = motion_order(playback)
     for mid in order:
         mi = index_of[mid]
-        s, e = play_range(gm[mi])
+        lp = gm[mi].get("loop")
+        s, e = (int(lp["start"]), int(lp["end"])) if lp else (model.lo[mi], model.hi[mi])
         if mid != order[0]:
             for i, t in enumerate(transitions):
                 if t["to"] == mid and ("transition", i) in by_edge:
@@ -590,10 +569,7 @@ def encode_graph(
         add_splice(k)
 
     if latency is None:
-        ns = {sp.n for sp in splices}
-        if len(ns) > 1:
-            raise ValueError(f"splices of different half-widths {sorted(ns)}: the switch-latency figures need one n; pass latency=")
-        latency = graph_latency({"fps": graph["fps"], "motions": gm, "transitions": transitions}, ns.pop() if ns else 0)
+        latency = graph_latency(playback)
     bits = params.position_bits
     exit_of = []
     for sp in splices:
@@ -602,6 +578,7 @@ def encode_graph(
     manifest = {
         "format": FORMAT,
         "fps": float(graph["fps"]),
+        "start": {"motion": ids[model.start[0]], "frame": model.start[1]},
         "joint_names": list(motions[0].joint_names),
         "bones": [list(b) for b in KINECT_V1_BONES] if motions[0].joint_set == "kinect_v1" else [],
         "quantisation": {
@@ -618,8 +595,9 @@ def encode_graph(
                 "id": mid,
                 "name": label[mid],
                 "frames": int(m["frames"]),
-                "loop": ({"start": int(m["loop"]["start"]), "end": int(m["loop"]["end"]), "splice": by_edge.get(("loop", k))} if m.get("loop") else None),
-                "play": dict(zip(("start", "end"), play_range(m))),
+                "loop": ({"start": int(m["loop"]["start"]), "end": int(m["loop"]["end"]), "n": model.loops[k].n,
+                          "alignment": m["loop"].get("alignment"), "splice": by_edge.get(("loop", k))} if m.get("loop") else None),
+                "range": [model.lo[k], model.hi[k]],
                 "shown": [[f, f + c - 1] for f, c in _runs(shown[mid], 1 << 30)],
                 "has_cloud": by_id[mid].has_cloud,
                 "has_colors": bool(by_id[mid].colors is not None and params.include_colors),
@@ -633,6 +611,8 @@ def encode_graph(
                 "from_frame": int(t["from_frame"]),
                 "to_frame": int(t["to_frame"]),
                 "cost": float(t.get("cost") or 0.0),
+                "n": model.trans[i].n,
+                "synthesized": bool(t.get("synthesized", False)),
                 "splice": by_edge.get(("transition", i)),
                 "alignment": t.get("alignment"),
             }
@@ -673,8 +653,8 @@ def decode_package(files: Mapping[str, bytes]) -> dict[str, Any]:
     if MANIFEST not in files:
         raise ValueError(f"not a viewer package: no {MANIFEST} among {sorted(files)[:5]}")
     manifest = json.loads(files[MANIFEST])
-    if manifest.get("format") != FORMAT:
-        raise ValueError(f"unknown package format {manifest.get('format')!r}; this decoder reads {FORMAT!r}")
+    if manifest.get("format") not in FORMATS:
+        raise ValueError(f"unknown package format {manifest.get('format')!r}; this decoder reads {list(FORMATS)}")
     bits = int(manifest["quantisation"]["position_bits"])
     qtype = np.dtype("<u1" if bits == 8 else "<u2")
     J = len(manifest["joint_names"])
@@ -747,8 +727,6 @@ __all__ = [
     "morton_order",
     "varint_decode",
     "varint_encode",
-    "next_frame",
-    "play_range",
     "quantise_frame",
     "quantisation_step_m",
     "shown_frames",

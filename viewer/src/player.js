@@ -547,8 +547,15 @@ export class PlaybackModel {
 
 		if ( x >= f + 1 ) return x - f;
 		const L = this.transitionCount + m;
-		if ( this.hasLoop[ m ] && f + 1 <= this.edgeEntry[ L ] && x >= this.edgeLand[ L ] + 1 ) return x - f + this.edgeFrom[ L ] - this.edgeTo[ L ] + 1;
-		return INF;
+		if ( this.hasLoop[ m ] && f + 1 <= this.edgeEntry[ L ] ) {
+
+			// the player takes the loop before it could reach anything else
+			return x >= this.edgeLand[ L ] + 1 ? x - f + this.edgeFrom[ L ] - this.edgeTo[ L ] + 1 : INF;
+
+		}
+
+		const cut = this.hasLoop[ m ] ? this.edgeTo[ L ] : this.lo[ m ]; // rule 4: on to hi, then a cut
+		return x >= cut + 1 ? Math.max( this.hi[ m ], f ) - f + 1 + x - cut : INF;
 
 	}
 
@@ -627,6 +634,21 @@ export class PlaybackModel {
 
 	}
 
+	/** True when every transition of the route to b that starts with u can be played (its blocks are in). */
+	routeAvailable( b, u, available ) {
+
+		const next = this.nextOnRoute[ b ];
+		for ( let e = u, hops = 0; e >= 0 && hops <= this.transitionCount; e = next[ e ], hops ++ ) {
+
+			if ( ! available( e ) ) return false;
+			if ( this.edgeTarget[ e ] === b ) return true;
+
+		}
+
+		return false;
+
+	}
+
 	/**
 	 * The transition out of m (lowest index on ties) minimising r + wait + G_b for a request for b
 	 * made standing at (m, f) r steps ahead; -1 when none. The sum is left in `bestTotal`.
@@ -642,7 +664,7 @@ export class PlaybackModel {
 		for ( let i = 0; i < out.length; i ++ ) {
 
 			const u = out[ i ];
-			if ( ! ( g[ u ] < INF ) || ( available !== null && ! available( u ) ) ) continue;
+			if ( ! ( g[ u ] < INF ) || ( available !== null && ! this.routeAvailable( b, u, available ) ) ) continue;
 			const s = r + this.wait( m, f, this.edgeEntry[ u ] ) + g[ u ];
 			if ( s < total ) {
 

@@ -62,16 +62,26 @@ def format_summary(result) -> str:
         if t.alignment is not None:
             tx, _, tz = t.alignment.translation
             al = f" aligned {t.alignment.angle * 57.2958:+.1f} deg, ({tx:+.2f}, {tz:+.2f}) m"
+        br = f"  bridge ({t.purpose or 'synthesized'}, blend {2 * (t.n or 0) / fps:.2f} s)" if t.synthesized else ""
         lines.append(
             f"  {result.ids[t.source]}:{t.from_frame} -> {result.ids[t.target]}:{t.to_frame}  cost {t.cost:.3f} m"
-            f"  seam jerk {_f(q.get('seam_jerk_before'), '.2f')} -> {_f(q.get('seam_jerk_after'), '.2f')}{al}"
+            f"  seam jerk {_f(q.get('seam_jerk_before'), '.2f')} -> {_f(q.get('seam_jerk_after'), '.2f')}{al}{br}"
         )
     qu = result.quality
     sj = qu.get("seam_jerk", {})
     lines.append("quality:")
     lines.append(f"  seam jerk (1.0 = as smooth as the capture): median {_f(sj.get('before_median'), '.2f')} -> {_f(sj.get('after_median'), '.2f')},"
                  f" worst {_f(sj.get('before_max'), '.2f')} -> {_f(sj.get('after_max'), '.2f')} over {sj.get('edges', 0)} junctions")
-    lines.append(f"  switch latency: median {_f(qu.get('latency_median_s'), '.2f')} s, worst {_f(qu.get('latency_worst_s'), '.2f')} s")
+    lines.append(f"  switch latency (tap while a loop plays -> first frame of the motion asked for): median {_f(qu.get('latency_median_s'), '.2f')} s,"
+                 f" worst {_f(qu.get('latency_worst_s'), '.2f')} s; to its loop: median {_f(qu.get('loop_latency_median_s'), '.2f')} s,"
+                 f" worst {_f(qu.get('loop_latency_worst_s'), '.2f')} s")
+    if qu.get("oneshot_latency_median_s") is not None:
+        lines.append(f"  switch latency from a tap while a motion without a loop plays through: median {_f(qu.get('oneshot_latency_median_s'), '.2f')} s,"
+                     f" worst {_f(qu.get('oneshot_latency_worst_s'), '.2f')} s")
+    nb = sum(1 for t in result.transitions if t.synthesized)
+    if nb:
+        lines.append(f"  bridges: {nb} of {len(result.transitions)} transitions synthesized ({_f(100 * nb / len(result.transitions), '.0f')} %),"
+                     f" seam jerk after splicing at most {_f(sj.get('bridges_after_max'), '.2f')}")
     if len(result.motions) > 1:
         lines.append(f"  reachability: {qu.get('reachability', 0.0) * 100:.0f} % of ordered motion pairs")
     else:  # no ordered pair: a share would be vacuous

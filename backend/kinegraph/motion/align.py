@@ -588,8 +588,17 @@ def aligned_dist_motion_bounded(
         D[:] = np.inf
         LB[:] = np.inf
         return D, (LB if bound else None)
-    X = np.asarray(A, dtype=np.float64)[:, mask]
-    Y = np.asarray(B, dtype=np.float64)[:, mask]
+    # only the frames the windows of these ranges read: indices shift by a0 and b0
+    a0, a1 = max(0, r0 + 1 - N), min(len(A), r1 + N + 1)
+    b0, b1 = max(0, c0 + 1 - N), min(len(B), c1 + N + 1)
+    if a1 <= a0 or b1 <= b0:
+        D[:] = np.inf
+        LB[:] = np.inf
+        return D, (LB if bound else None)
+    X = np.asarray(A[a0:a1], dtype=np.float64)[:, mask]
+    Y = np.asarray(B[b0:b1], dtype=np.float64)[:, mask]
+    valid_a, valid_b = valid_a[a0:a1], valid_b[b0:b1]
+    r0, r1, c0, c1 = r0 - a0, r1 - a0, c0 - b0, c1 - b0
     Ai, Aj, Au = (np.ascontiguousarray(X[:, :, ax]) for ax in (ia, ib, iu))
     Bi, Bj, Bu = (np.ascontiguousarray(Y[:, :, ax]) for ax in (ia, ib, iu))
     jj, kk, inv_c = _shape_pairs(mask)
@@ -605,7 +614,10 @@ def aligned_dist_motion_bounded(
 def pair_alignment(A: np.ndarray, valid_a: np.ndarray, B: np.ndarray, valid_b: np.ndarray, N: int, joint_mask: np.ndarray,
                    p: int, q: int, *, up_axis: int = 1) -> tuple[float, Alignment | None]:
     """Aligned DistMotion of one frame pair and its floor transform (+inf, None where undefined)."""
-    D, T, planes = aligned_dist_motion(A, valid_a, B, valid_b, N, joint_mask, np.array([p]), np.array([q]), up_axis=up_axis)
+    # only the two windows: slices of the motions, so nothing is copied but 2N frames
+    a0, b0 = max(0, p + 1 - N), max(0, q + 1 - N)
+    D, T, planes = aligned_dist_motion(A[a0 : p + N + 1], valid_a[a0 : p + N + 1], B[b0 : q + N + 1], valid_b[b0 : q + N + 1], N,
+                                       joint_mask, np.array([p - a0]), np.array([q - b0]), up_axis=up_axis)
     if not np.isfinite(D[0, 0]):
         return np.inf, None
     return float(D[0, 0]), alignment_from_pair(T[0, 0], planes, up_axis)

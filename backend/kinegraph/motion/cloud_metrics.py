@@ -187,13 +187,14 @@ def summarize(values: Sequence[float]) -> dict[str, float]:
     return {"count": int(v.size), "median": float(np.median(v)), "mean": float(v.mean()), "max": float(v.max())}
 
 
-def shown_frames(motion: Motion, loop) -> np.ndarray:
-    """(F,) bool: frames a looping player shows (the loop's range; every valid frame when no loop)."""
+def shown_frames(motion: Motion, span: tuple[int, int] | None) -> np.ndarray:
+    """(F,) bool: the valid frames a player shows, ``span`` = (lo, hi) inclusive (the playback
+    model's range, ``playback.PlaybackModel.lo/hi``; every valid frame when None)."""
     mask = np.zeros(motion.n_frames, dtype=bool)
-    if loop is None:
+    if span is None:
         mask[:] = motion.valid
     else:
-        mask[int(loop.start) : int(loop.end) + 1] = True
+        mask[int(span[0]) : int(span[1]) + 1] = True
         mask &= motion.valid
     return mask
 
@@ -203,7 +204,7 @@ def cloud_quality(
     report,
     splices: Sequence,
     clouds: Sequence,
-    loops: Sequence,
+    spans: Sequence,
     *,
     distance: str = "joint",
     max_points: int = 1500,
@@ -220,8 +221,8 @@ def cloud_quality(
         All junctions, in the order of ``clouds``.
     clouds : sequence of SplicedClouds or None
         The deformed clouds of each splice (``deform.deform_splices``).
-    loops : sequence of Loop or None
-        One per motion: the shown frames are each loop's range.
+    spans : sequence of (int, int) or None
+        One per motion: the frames lo..hi a player shows (``playback.PlaybackModel`` ranges).
     distance : {"joint", "bone"}
         Point-to-skeleton distance for the fit of spliced frames (as used by repair).
     max_points : int
@@ -247,7 +248,7 @@ def cloud_quality(
             r = report.motions[i] if i < len(report.motions) else None
             if r is None:
                 continue
-            shown = shown_frames(m, loops[i] if i < len(loops) else None)
+            shown = shown_frames(m, spans[i] if i < len(spans) else None)
             fb.append(r.fit_before[shown]); fa.append(r.fit_after[shown])
             above_b.append(r.fit_before[shown] > r.threshold); above_a.append(r.fit_after[shown] > r.threshold)
         if fb:

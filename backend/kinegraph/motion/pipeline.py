@@ -341,13 +341,13 @@ def _load_clouds(d: Path, g: dict) -> tuple[SplicedClouds | None, ...]:
     return tuple(out)
 
 
-def _cloud_quality(motions, repair, lsp, tsp, lq, tq, sclouds, loops, params: GraphParams) -> dict | None:
+def _cloud_quality(motions, repair, lsp, tsp, lq, tq, sclouds, spans, params: GraphParams) -> dict | None:
     """Cloud figures (cloud_metrics.py) into the per-edge quality dicts; the summary, or None."""
     all_sp = [s for s in lsp if s is not None] + list(tsp)
     if not any(m.has_cloud for m in motions):
         return None
     clouds = list(sclouds) if sclouds else [None] * len(all_sp)
-    summary, per = cloud_quality(motions, repair, all_sp, clouds, loops, distance=params.repair.distance)
+    summary, per = cloud_quality(motions, repair, all_sp, clouds, spans, distance=params.repair.distance)
     it = iter(per)
     for q, s in [(lq[i], sp) for i, sp in enumerate(lsp) if sp is not None] + list(zip(tq, tsp)):
         item = next(it)
@@ -363,6 +363,12 @@ def _where(frame: int, lp: Loop | None) -> str:
     if frame < lp.start:
         return "before-loop"
     return "after-loop" if frame > lp.end else "loop"
+
+
+def _spans(n_frames: list[int], loops, transitions, params: GraphParams) -> list[tuple[int, int]]:
+    """The frames lo..hi a player shows of each motion (``playback.PlaybackModel``)."""
+    model = model_of(n_frames, loops, transitions, params.splice.n)
+    return list(zip(model.lo, model.hi))
 
 
 def _joints_used(transitions: Sequence[Transition], masks: np.ndarray) -> list[int]:
@@ -494,8 +500,14 @@ def _graph_quality(motions, ids, loops, transitions, loop_q, trans_q, health: He
     lat_list = [{"from": ids[a], "to": ids[b], **{k: ([ids[x] for x in v] if k == "via" else v) for k, v in d.items()}}
                 for (a, b), d in sorted(lat.items())]
 
-    def over(key, f):
-        xs = [v[key] for v in lat.values() if v[key] is not None]
+    # the overall figures are over pairs whose source has a loop: an idle player is in a loop, and
+    # a motion without one only plays through once when asked for (its taps are reported apart)
+    looped = {a for a in range(len(loops)) if loops[a] is not None}
+    idle = {k: v for k, v in lat.items() if k[0] in looped} if looped else dict(lat)
+    passing = {k: v for k, v in lat.items() if k[0] not in looped}
+
+    def over(key, f, pairs=idle):
+        xs = [v[key] for v in pairs.values() if v[key] is not None]
         return float(f(xs)) if xs else None
 
     return {
@@ -513,6 +525,8 @@ def _graph_quality(motions, ids, loops, transitions, loop_q, trans_q, health: He
         "latency_worst_s": over("worst_s", max),
         "loop_latency_median_s": over("loop_median_s", np.median),
         "loop_latency_worst_s": over("loop_worst_s", max),
+        "oneshot_latency_median_s": over("median_s", np.median, passing),
+        "oneshot_latency_worst_s": over("worst_s", max, passing),
         "reachability": health.reachability,
         "bridges": sum(1 for t in transitions if t.synthesized),
     }
@@ -647,7 +661,8 @@ def build_graph(
     finish("quality", t0)
     # clouds (cloud_metrics.py): fit error of shown frames, shape gap at junctions before/after deformation
     t0 = time.perf_counter()
-    cloud_q = _cloud_quality(prepared, repair, lsp, tsp, lq, tq, sclouds, loops, params) if repair is not None else None
+    spans = _spans([m.n_frames for m in prepared], loops, trans, params)
+    cloud_q = _cloud_quality(prepared, repair, lsp, tsp, lq, tq, sclouds, spans, params) if repair is not None else None
     finish("cloud_quality", t0)
 
     t0 = time.perf_counter()
@@ -770,7 +785,8 @@ def apply_edits(
     if new_clouds:  # cloud figures of the edited graph (edited edges' quality dicts are new ones)
         new_lq = [dict(q) if q is not None else None for q in new_lq]
         new_tq = [dict(q) for q in new_tq]
-        cq = _cloud_quality(motions, result.repair, new_lsp, new_tsp, new_lq, new_tq, new_clouds, new_loops, P)
+        cq = _cloud_quality(motions, result.repair, new_lsp, new_tsp, new_lq, new_tq, new_clouds,
+                            _spans([m.n_frames for m in motions], new_loops, new_t, P), P)
         if cq is not None:
             quality["clouds"] = cq
     return replace(

@@ -140,19 +140,32 @@ class PlaybackModel:
         if x >= f + 1:
             return float(x - f)
         lp = self.loops[m]
-        if lp is not None and f + 1 <= lp.entry and x >= lp.land + 1:
-            return float(x - f + lp.p - lp.q1 + 1)
+        if lp is not None and f + 1 <= lp.entry:
+            # the player takes the loop before it could reach anything else
+            return float(x - f + lp.p - lp.q1 + 1) if x >= lp.land + 1 else INF
+        cut = lp.q1 if lp is not None else self.lo[m]  # rule 4: on to hi, then a cut
+        if x >= cut + 1:
+            return float(max(self.hi[m], f) - f + 1 + x - cut)
         return INF
 
     def waits(self, m: int, f: np.ndarray, x: int) -> np.ndarray:
         """``wait`` for many standing frames ``f`` at once (float64 array, inf where never)."""
         f = np.asarray(f, dtype=np.int64)
-        out = np.where(x >= f + 1, (x - f).astype(np.float64), INF)
+        return self._wait_grid(m, f[None, :], np.array([[x]], dtype=np.int64))[0]
+
+    def _wait_grid(self, m: int, f: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``wait`` broadcast over arrays of standing frames f and entries x (float64)."""
+        ahead = x >= f + 1
+        out = np.where(ahead, (x - f).astype(np.float64), INF)
         lp = self.loops[m]
-        if lp is not None and x >= lp.land + 1:
-            around = (x >= f + 1) | (f + 1 > lp.entry)
-            out = np.where(around, out, (x - f + lp.p - lp.q1 + 1).astype(np.float64))
-        return out
+        cut = lp.q1 if lp is not None else self.lo[m]
+        if lp is not None:
+            loops = ~ahead & (f + 1 <= lp.entry)
+            out = np.where(loops & (x >= lp.land + 1), (x - f + lp.p - lp.q1 + 1).astype(np.float64), out)
+            rest = ~ahead & ~loops
+        else:
+            rest = ~ahead
+        return np.where(rest & (x >= cut + 1), (np.maximum(self.hi[m], f) - f + 1 + x - cut).astype(np.float64), out)
 
     def goal(self, k: int) -> float:
         """Steps from transition k's first shown frame until its target is reached (its loop, or
@@ -221,16 +234,25 @@ class PlaybackModel:
         return self._frame[b]
 
     def _best(self, b: int, m: int, f: int, r: float, available=None) -> tuple[int, float]:
-        """The transition out of m (lowest index on ties) minimising r + wait + G_b, and that sum."""
+        """The transition out of m (lowest index on ties) minimising r + wait + G_b, and that sum;
+        with ``available``, only among those whose whole route can be played."""
         g = self.G(b)
         best, total = -1, INF
         for u in self.out[m]:
-            if not math.isfinite(g[u]) or (available is not None and not available(u)):
+            if not math.isfinite(g[u]) or (available is not None and not self.route_available(b, u, available)):
                 continue
             s = r + self.wait(m, f, self.trans[u].entry) + g[u]
             if s < total:
                 best, total = u, s
         return best, total
+
+    def route_available(self, b: int, k: int, available) -> bool:
+        """Whether every transition of the route to b that starts with k can be played
+        (``available(transition)``: a player's blocks still loading)."""
+        for e in self.route(b, k):
+            if not available(e):
+                return False
+        return True
 
     def next_on_route(self, b: int, k: int) -> int:
         """After transition k (not into b), the next transition of the route to b (-1: none)."""
@@ -291,12 +313,7 @@ class PlaybackModel:
         total = np.full(len(tp), INF)
         first = np.full(len(tp), -1, dtype=np.int64)
         if len(outs) and len(tp):
-            X = self._entry[outs][:, None]
-            W = np.where(X >= f[None, :] + 1, (X - f[None, :]).astype(np.float64), INF)
-            lp = self.loops[a]
-            if lp is not None:
-                around = (X < f[None, :] + 1) & (f[None, :] + 1 <= lp.entry) & (X >= lp.land + 1)
-                W = np.where(around, (X - f[None, :] + lp.p - lp.q1 + 1).astype(np.float64), W)
+            W = self._wait_grid(a, f[None, :], self._entry[outs][:, None])
             S = r[None, :] + W + g[outs][:, None]
             k = np.argmin(S, axis=0)  # the first minimum: the lowest transition index on ties
             total = S[k, np.arange(len(tp))]

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from scipy.ndimage import minimum_filter
 
@@ -153,10 +154,36 @@ def in_loop(t: Transition, loops: list[Loop | None]) -> bool:
     return (a is None or a.start <= t.from_frame <= a.end) and (b is None or b.start <= t.to_frame <= b.end)
 
 
-def _local_minima(D: np.ndarray, r: int) -> np.ndarray:
+@numba.njit(cache=True, nogil=True)
+def _sparse_minima(D, ii, jj, r, out):  # pragma: no cover - numba
+    R, C = D.shape
+    for k in range(ii.shape[0]):
+        i, j = ii[k], jj[k]
+        d = D[i, j]
+        ok = True
+        for a in range(max(0, i - r), min(R, i + r + 1)):
+            for b in range(max(0, j - r), min(C, j + r + 1)):
+                if D[a, b] < d:
+                    ok = False
+                    break
+            if not ok:
+                break
+        out[i, j] = ok
+
+
+def _local_minima(D: np.ndarray, r: int, limit: float = np.inf) -> np.ndarray:
+    """Entries at most ``limit`` that no entry within +-r (in both directions) undercuts; outside
+    the matrix counts as +inf (``minimum_filter`` with a constant +inf border, on the few
+    entries under the limit only)."""
+    cand = D <= limit
     if r <= 0:
-        return np.isfinite(D)
-    return (minimum_filter(D, size=2 * r + 1, mode="constant", cval=np.inf) >= D) & np.isfinite(D)
+        return cand & np.isfinite(D)
+    ii, jj = np.nonzero(cand)
+    out = np.zeros(D.shape, dtype=bool)
+    if len(ii) * (2 * r + 1) ** 2 > 4 * D.size:  # dense: the separable filter is cheaper
+        return (minimum_filter(D, size=2 * r + 1, mode="constant", cval=np.inf) >= D) & cand & np.isfinite(D)
+    _sparse_minima(np.ascontiguousarray(D, dtype=np.float64), ii.astype(np.int64), jj.astype(np.int64), int(r), out)
+    return out
 
 
 def _select(cands: list[tuple[float, int, int]], k: int, sep: int) -> list[tuple[float, int, int]]:
@@ -278,7 +305,7 @@ def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_u
                                                    up_axis=params.align.up_axis)
             else:
                 D = dist_motion(A, va, B, vb, N, mask, rows=(g0, g1 + 1), cols=(h0, h1 + 1)).astype(np.float64)
-            is_min = _local_minima(D, r)
+            is_min = _local_minima(D, r, limit)
             ri = np.arange(g0, g1 + 1)
             ci = np.arange(h0, h1 + 1)
             for k, (qu, (rowok, colok, max_cost, min_cost)) in enumerate(zip(queries, prepared)):

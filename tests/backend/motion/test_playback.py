@@ -148,7 +148,7 @@ def test_b_reach_agrees_with_latency_and_with_a_player(g):
     R = md.reach()
     lat = md.latency(30.0)
     bound = 4 * sum(md.F)
-    late = 0
+    cuts = 0
     for a in range(md.M):
         for b in range(md.M):
             if a == b:
@@ -159,17 +159,16 @@ def test_b_reach_agrees_with_latency_and_with_a_player(g):
             for tap, w in zip(md.taps(a), total):
                 got = play_request(md, at_tap(md, a, tap), b, limit=bound)
                 arrived |= got["arrive"] is not None
+                # every finite wait is what playing takes (a moment past every exit of a motion
+                # without a loop waits through the rule-4 cut to lo, and its wait counts it);
+                # a moment the figures call "never" never arrives
+                assert (got["arrive"] is not None) == math.isfinite(w), (a, b, tap)
                 if math.isfinite(w):
-                    assert got["loop"] == w and got["arrive"] is not None and got["cut"] is None, (a, b, tap)
-                elif got["arrive"] is not None:
-                    # a moment the figures call "never" (standing past every exit of a motion
-                    # without a loop): the pending request is planned after the rule-4 cut to lo
-                    # and fulfilled later (reported: the spec's wait has no term for the cut)
-                    assert md.loops[a] is None and got["cut"] is not None and got["cut"] <= md.hi[a] - tap[0] + 1, (a, b, tap)
-                    late += 1
+                    assert got["loop"] == w, (a, b, tap)
+                    cuts += got["cut"] is not None
             assert arrived == R[a, b], (a, b)
     if g == 1:
-        assert late > 0  # motion 2 is entered after its exit
+        assert cuts > 0  # motion 2 is entered after its exit: the cut is counted, not "never"
     if g == 2:
         assert R.sum(axis=1)[1] == 1  # the dead end reaches nothing
         assert R[0, 1] and not R[1, 0]
@@ -197,15 +196,17 @@ def test_edge_entry_land_span():
     assert (E(0, 40, 1, 10, 1).entry, E(0, 40, 1, 10, 1).land, E(0, 40, 1, 10, 1).span) == (40, 10, 1)
 
 
-def test_wait_forward_round_the_loop_or_never():
+def test_wait_forward_round_the_loop_by_the_cut_or_never():
     md = late_exit_graph()  # B: loop 30..59 (n 2: entry 58, land 31), L = 30
     assert md.wait(1, 10, 40) == 30  # forward
     assert md.wait(1, 10, 70) == 60  # forward past the loop
     assert md.wait(1, 45, 40) == 40 - 45 + 30  # once round
     assert md.wait(1, 57, 32) == 32 - 57 + 30  # f + 1 = entry(loop): the loop is next
     assert md.wait(1, 57, 31) == math.inf  # before the loop's land: not after one pass
-    assert md.wait(1, 60, 40) == math.inf  # past the loop's entry
-    assert md.wait(1, 10, 9) == math.inf  # before the loop
+    # past the loop's entry: on to hi, the rule-4 cut to the loop start (30), then forward
+    assert md.wait(1, 60, 40) == md.hi[1] - 60 + 1 + 40 - 30
+    assert md.wait(1, 60, 31) == md.hi[1] - 60 + 1 + 1 and md.wait(1, 60, 30) == math.inf
+    assert md.wait(1, 10, 9) == math.inf  # before the loop: the loop comes first, then 9 is behind
     f = np.arange(0, 90)
     for x in (5, 31, 32, 40, 58, 70):
         assert np.array_equal(md.waits(1, f, x), [md.wait(1, int(v), x) for v in f])

@@ -5,9 +5,10 @@ import math
 import numpy as np
 
 from kinegraph.motion.loops import Loop
+from kinegraph.motion.playback import model_of
+from kinegraph.motion.transitions import Transition
 from kinegraph.motion.quality import peak_accel, seam_jerk, switch_latency
 from kinegraph.motion.splice import make_splice
-from kinegraph.motion.transitions import Transition
 
 
 def test_peak_accel_by_hand():
@@ -29,22 +30,36 @@ def test_seam_jerk_of_a_step_before_and_after_a_linear_splice():
 
 
 def test_switch_latency_by_hand():
-    # m0 loops 10..19 (10 frames at 10 fps); one transition m0 -> m1 leaves at p = 15, n = 2, so it
-    # starts showing at frame 14. Taps at frames 10..19 wait 4,3,2,1,10,9,8,7,6,5 frames.
+    # m0 loops 10..19 (10 frames at 10 fps, splice n = 2: the idle lap shows captured 12..17 and
+    # 4 spliced frames, after which the player stands at 11). One transition m0 -> m1 leaves at
+    # p = 15 (its first frame stands in for 14) and lands at 13, inside m1's loop: m1 is reached
+    # n = 2 steps after the transition starts. Standing at 12, 13 it waits 2, 1 steps; at 14..17
+    # once round the loop, 10, 9, 8, 7; in the loop splice 6, 5, 4, 3.
     loops = [Loop(9, 19, 0.0), Loop(9, 19, 0.0)]
     ts = [Transition(0, 1, 15, 12, 0.0)]
-    lat = switch_latency([40, 40], loops, ts, 2, 10.0)
-    assert lat[(0, 1)]["median_s"] == 0.55 and lat[(0, 1)]["worst_s"] == 1.0 and lat[(0, 1)]["direct"]
+    lat = switch_latency(model_of([40, 40], loops, ts, 2), 10.0)
+    waits = np.array([2, 1, 10, 9, 8, 7, 6, 5, 4, 3]) + 2
+    assert math.isclose(lat[(0, 1)]["median_s"], np.median(waits) / 10) and lat[(0, 1)]["worst_s"] == 1.2
+    assert lat[(0, 1)]["loop_median_s"] == lat[(0, 1)]["median_s"] and lat[(0, 1)]["direct"]
     assert lat[(1, 0)]["median_s"] is None and lat[(1, 0)]["reachable_share"] == 0.0
 
 
 def test_switch_latency_goes_by_the_fastest_route():
-    # m0 -> m1 as above (lands at frame 13 of m1), m1 -> m2 leaves at p = 17 (starts at 16).
-    # After the first transition starts: 2 frames to land at 13, then (17 - 13) - 2 + 1 = 3 more.
+    # m0 -> m1 as above (stands at 14 of m1 three steps after it starts), m1 -> m2 leaves at
+    # p = 17 (starts in place of 16: 2 more steps) and reaches m2 two steps later.
     loops = [Loop(9, 19, 0.0)] * 3
     ts = [Transition(0, 1, 15, 12, 0.0), Transition(1, 2, 17, 12, 0.0)]
-    lat = switch_latency([40] * 3, loops, ts, 2, 10.0)
-    direct = np.array([4, 3, 2, 1, 10, 9, 8, 7, 6, 5]) + 2 + 3
-    assert not lat[(0, 2)]["direct"]
-    assert math.isclose(lat[(0, 2)]["median_s"], np.median(direct) / 10)
-    assert math.isclose(lat[(0, 2)]["worst_s"], direct.max() / 10)
+    lat = switch_latency(model_of([40] * 3, loops, ts, 2), 10.0)
+    route = np.array([2, 1, 10, 9, 8, 7, 6, 5, 4, 3]) + 3 + 2 + 2
+    assert not lat[(0, 2)]["direct"] and lat[(0, 2)]["via"] == [1]
+    assert math.isclose(lat[(0, 2)]["median_s"], np.median(route) / 10)
+    assert math.isclose(lat[(0, 2)]["worst_s"], route.max() / 10)
+
+
+def test_latency_to_the_loop_counts_a_landing_before_it():
+    # m1's loop starts at 30; the transition lands at 20: m1's first frame comes 2 steps after the
+    # transition starts, its loop 10 frames later
+    loops = [Loop(9, 19, 0.0), Loop(29, 49, 0.0)]
+    ts = [Transition(0, 1, 15, 19, 0.0)]
+    lat = switch_latency(model_of([40, 60], loops, ts, 2), 10.0)[(0, 1)]
+    assert math.isclose(lat["loop_median_s"] - lat["median_s"], 1.0) and math.isclose(lat["loop_worst_s"] - lat["worst_s"], 1.0)

@@ -1,4 +1,4 @@
-"""Transitions: a hand-computed pair, playable ranges, several per pair, alignment."""
+"""Transitions: a hand-computed pair, the search ranges of the playback model, several per pair, alignment."""
 
 import numpy as np
 
@@ -6,7 +6,7 @@ from kinegraph.motion.distance import dist_motion_reference
 from kinegraph.motion.loops import Loop, find_loop
 from kinegraph.motion.params import preset, with_overrides
 from kinegraph.motion.synthetic import synthetic_motion
-from kinegraph.motion.transitions import find_transitions, playable_ranges
+from kinegraph.motion.transitions import find_transitions, search_ranges
 
 
 def _pair():
@@ -45,7 +45,7 @@ def test_threshold_removes_costly_pairs():
     assert not [t for t in ts if (t.source, t.target) == (0, 1)]
 
 
-def test_default_transitions_stay_in_the_loops_and_are_separated():
+def test_default_transitions_lie_in_the_search_ranges_and_are_separated():
     ms = [synthetic_motion("march in place", reps=8, period_s=1.25, fps=30, seed=1),
           synthetic_motion("march in place", reps=8, period_s=1.25, fps=30, seed=2)]
     P = preset("default")
@@ -58,21 +58,38 @@ def test_default_transitions_stay_in_the_loops_and_are_separated():
     for a in (0, 1):
         mine = [t for t in ts if t.source == a]
         assert 1 <= len(mine) <= P.transitions.max_per_pair
-        la, lb = loops[a], loops[1 - a]
+        (l0, l1), _ = search_ranges(ms[a].n_frames, loops[a], 2, P)
+        _, (d0, d1) = search_ranges(ms[1 - a].n_frames, loops[1 - a], 2, P)
         for t in mine:
-            assert la.start <= t.from_frame <= la.end
-            assert lb.start <= t.to_frame <= lb.end
+            assert l0 <= t.from_frame <= l1 and d0 <= t.to_frame <= d1
+            assert t.n == 2 and not t.synthesized
         ps = sorted(t.p for t in mine)
         assert all(b - a_ >= sep for a_, b in zip(ps, ps[1:]))
+        # the same movement in both: the quickest answer to a tap is inside both loops
+        la, lb = loops[a], loops[1 - a]
+        assert any(la.start <= t.from_frame <= la.end and lb.start <= t.to_frame <= lb.end for t in mine)
     # the paper keeps one per ordered pair
     paper = find_transitions([m.joints for m in ms], v, v, loops, np.ones((2, 20), bool), preset("paper"))
     assert len(paper) == 2
 
 
-def test_playable_ranges_keep_clear_of_the_loop_splice():
-    (l0, l1), (d0, d1) = playable_ranges(200, Loop(49, 120, 0.0), 2)
-    assert (l0, l1) == (53, 120) and (d0, d1) == (50, 117)
-    assert playable_ranges(80, None, 2) == ((0, 79), (0, 79))
+def test_search_ranges_follow_the_playback_model():
+    lp = Loop(49, 120, 0.0)  # loop 50..120, its splice n = 2 replaces 119, 120, 50, 51
+    P = preset("default")
+    # leave after the loop splice's frames (entry p - n + 1 >= 52), up to 4 s past the loop end;
+    # land from 4 s before the loop start so that the player still takes the loop (land + 1 <= 119)
+    assert search_ranges(400, lp, 2, P) == ((53, 240), (0, 117))
+    assert search_ranges(200, lp, 2, P) == ((53, 199), (0, 117))
+    # a bridge's longer splice (n = 7) keeps further from the loop's own frames
+    assert search_ranges(400, lp, 7, P) == ((58, 240), (0, 112))
+    # without the lead-in and lead-out: inside the loop, as format /1 had it
+    P1 = with_overrides(P, {"transitions.leave_after_loop_s": "0", "transitions.land_before_loop_s": "0"})
+    assert search_ranges(200, lp, 2, P1) == ((53, 120), (50, 117))
+    # a motion without a loop: land while half its movement is ahead, leave after 90 % of it
+    cum = np.linspace(0.0, 1.0, 101)
+    assert search_ranges(101, None, 2, P, cumulative=cum) == ((90, 100), (0, 50))
+    # the paper: every frame
+    assert search_ranges(80, lp, 2, preset("paper")) == ((0, 79), (0, 79))
 
 
 def test_alignment_finds_a_motion_captured_a_step_away():
@@ -81,8 +98,8 @@ def test_alignment_finds_a_motion_captured_a_step_away():
     ms = [a, b]
     v = [m.valid for m in ms]
     J = [m.joints for m in ms]
-    plain = find_transitions(J, v, v, [None, None], np.ones((2, 20), bool), preset("default"))
-    P = with_overrides(preset("default"), {"align.enabled": "true"})
+    plain = find_transitions(J, v, v, [None, None], np.ones((2, 20), bool), with_overrides(preset("default"), {"align.enabled": "false"}))
+    P = preset("default")  # floor alignment is on by default
     aligned = find_transitions(J, v, v, [None, None], np.ones((2, 20), bool), P)
     assert not plain
     assert aligned
