@@ -1,8 +1,11 @@
 // AnimationPreview: the current version played as the tablet plays it — the viewer's GraphPlayer
 // state machine over the same package, drawn by the viewer's CloudView, with one button per motion.
+// The camera follows the figure over the floor as the viewer's does (the viewer's FigureFollow).
 
+import { Vector3 } from 'three';
 import { GraphPlayer } from 'kinegraph-player';
 import { CloudView } from 'kinegraph-cloud-view';
+import { FigureFollow, figureOnScreen } from 'kinegraph-follow';
 import { $, el } from './dom.js';
 import { t } from './i18n.js';
 
@@ -16,8 +19,11 @@ export class AnimationPreview {
 		this.status = status;
 		this.player = null;
 		this.view = null;
+		this.follow = null;
+		this.target = new Vector3(); // what the camera looks at
 		this.raf = 0;
 		this.last = 0;
+		this.lastTick = 0;
 		this.tick = this.tick.bind( this );
 		editor.signals.packageLoaded.add( ( pkg ) => this.load( pkg ) );
 
@@ -30,6 +36,7 @@ export class AnimationPreview {
 		this.player = new GraphPlayer( pkg );
 		this.view = new CloudView( pkg, this.canvas );
 		this.view.showSkeleton = true;
+		this.follow = new FigureFollow( this.player.pkg );
 		pkg.manifest.blocks.forEach( ( _b, i ) => this.view.addBlock( i ) );
 		this.buttons.textContent = '';
 		pkg.manifest.motions.forEach( ( mo, i ) => {
@@ -38,7 +45,7 @@ export class AnimationPreview {
 
 		} );
 		this.aimed = false;
-		this.last = performance.now();
+		this.last = this.lastTick = performance.now();
 		this.raf = requestAnimationFrame( this.tick );
 
 	}
@@ -55,9 +62,17 @@ export class AnimationPreview {
 
 			// no route from here (the tablet's button would be disabled): the preview jumps there
 			this.player.reset( i );
+			this.aimed = false; // in front of the figure again (reset puts it back at its own place)
 			this.status.textContent = t( 'previewJump', name );
 
 		}
+
+	}
+
+	/** The shown figure's centre (world) and where it is on screen: { centre, ndc, camera } (tests). */
+	figureOnScreen() {
+
+		return this.view && this.player ? figureOnScreen( this.view, this.player ) : null;
 
 	}
 
@@ -66,6 +81,8 @@ export class AnimationPreview {
 		const p = this.player;
 		if ( ! p || ! this.canvas.isConnected ) return;
 		const period = 1000 / p.fps;
+		const dt = Math.min( 0.25, Math.max( 0, now - this.lastTick ) / 1000 );
+		this.lastTick = now;
 		let n = 0;
 		while ( now - this.last >= period && n < 4 ) {
 
@@ -76,16 +93,16 @@ export class AnimationPreview {
 		}
 
 		if ( now - this.last > 1000 ) this.last = now; // after a hidden tab: do not race to catch up
-		if ( this.canvas.clientWidth && ( n || ! this.aimed ) ) {
+		// the camera moves along with the figure (floor alignment makes it wander)
+		const followed = this.aimed && this.follow.update( p.jointRef, p.world, dt, this.view.camera.position, this.target );
+		if ( this.canvas.clientWidth && ( n || followed || ! this.aimed ) ) {
 
 			const c = this.canvas;
 			if ( c.width !== c.clientWidth ) this.view.resize( c.clientWidth, c.clientHeight );
 			this.view.showFrame( p.cloudRef, p.jointRef, p.world );
 			if ( ! this.aimed && this.view.hasFrame ) {
 
-				const centre = this.view.frameCentre( p.cloudRef, p.jointRef, this.view.camera.position.clone() );
-				this.view.camera.position.set( centre.x, centre.y + 0.25, centre.z - 3.4 );
-				this.view.camera.lookAt( centre );
+				this.follow.aim( this.view, p, this.target ); // in front of the figure, as the tablet places it
 				this.aimed = true;
 
 			}

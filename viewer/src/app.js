@@ -2,10 +2,10 @@
 //
 // window.kinegraph exposes the viewer's state for tests and kiosks (read-only use).
 
-import { Vector3 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { loadPackage, GraphPlayer, decodeBlock } from './player.js';
 import { CloudView } from './cloud-view.js';
+import { FigureFollow, figureOnScreen } from './follow.js';
 import { MESSAGES, pickLanguage } from './i18n.js';
 import { QrScanner, viewerUrlOf } from './qr.js';
 
@@ -84,7 +84,7 @@ state.renderMs = newStats();
 state.gapMs = newStats();
 state.arrivalMs = newStats();
 
-const api = { state, request: null, readPixels: null, resetStats: null, player: null, view: null, controls: null };
+const api = { state, request: null, readPixels: null, resetStats: null, player: null, view: null, controls: null, follow: null, figureOnScreen: null };
 globalThis.kinegraph = api;
 
 // ---------------------------------------------------------------- messages
@@ -365,10 +365,10 @@ let pkg = null;
 let player = null;
 let view = null;
 let controls = null;
+let follow = null; // carries the camera along as the figure wanders (floor alignment)
 let buttons = [];
 let started = false;
 let shownFirst = false;
-const centre = new Vector3();
 
 function setup( p, info ) {
 
@@ -401,6 +401,8 @@ function setup( p, info ) {
 	} );
 	api.player = player;
 	api.view = view;
+	follow = new FigureFollow( player.pkg );
+	api.follow = follow;
 	controls = new OrbitControls( view.camera, $( 'view' ) );
 	controls.enableDamping = false;
 	controls.screenSpacePanning = true;
@@ -471,11 +473,7 @@ function handleBlock( i, p ) {
 
 function placeCamera() {
 
-	view.frameCentre( player.cloudRef, player.jointRef, centre );
-	controls.target.copy( centre );
-	// in front of the figure, on the sensor's side (the sensor is at the origin, the figure at +z)
-	view.camera.position.set( centre.x, centre.y + 0.25, centre.z - 3.4 );
-	view.camera.lookAt( centre );
+	follow.aim( view, player, controls.target ); // in front of the figure, the orbit target on it
 	controls.update();
 	controls.saveState();
 
@@ -566,6 +564,9 @@ function tick( now ) {
 		if ( n === 4 ) acc = 0; // a stalled tab does not fast-forward
 
 	}
+
+	// the camera and its orbit target move along with the figure (the user's orbit and zoom kept)
+	if ( follow.update( player.jointRef, player.world, dt, view.camera.position, controls.target ) ) dirty = true;
 
 	if ( stepped || dirty ) {
 
@@ -705,6 +706,8 @@ api.readPixels = () => {
 	return { width: w, height: h, lit, box: [ minX, minY, maxX, maxY ] };
 
 };
+/** The shown figure's centre (world) and where it is on screen: { centre, ndc, camera }. */
+api.figureOnScreen = () => figureOnScreen( view, player );
 api.resetStats = () => {
 
 	state.scriptMs = newStats();
