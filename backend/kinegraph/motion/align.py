@@ -64,9 +64,9 @@ class Alignment:
         return Alignment(-self.angle, (float(m[0, 3]), float(m[1, 3]), float(m[2, 3])), self.up_axis)
 
     def to_json(self) -> dict:
-        return {
-            "angle": round(self.angle, 6),
-            "translation": [round(float(v), 6) for v in self.translation],
+        return {  # angle and translation exact (a reader rebuilds the same matrix); matrix rounded to read
+            "angle": float(self.angle),
+            "translation": [float(v) for v in self.translation],
             "up_axis": self.up_axis,
             "matrix": [[round(float(v), 6) for v in row] for row in self.matrix],
         }

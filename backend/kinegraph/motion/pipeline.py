@@ -184,7 +184,7 @@ class GraphResult:
                 "from_frame": t.from_frame,
                 "to_frame": t.to_frame,
                 "cost": _r(t.cost),
-                "cost_per_joint": _r(t.cost / J),
+                "cost_per_joint": _r(_r(t.cost) / J),  # of the stored cost: the same after a round trip
                 "n": t.half_width(self.params.splice.n),
                 "synthesized": bool(t.synthesized),
                 "bridge": t.purpose or None,

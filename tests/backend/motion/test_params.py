@@ -40,9 +40,9 @@ def test_default_fixes_are_each_one_setting_from_the_paper():
 
 def test_overrides_parse_by_type_and_do_not_change_the_input():
     base = preset("default")
-    p = with_overrides(base, ["loops.min_period_fraction=0.9", "window=7", "align.enabled=true", "loops.max_length_s=inf"])
-    assert p.loops.min_period_fraction == 0.9 and p.window == 7 and p.align.enabled and math.isinf(p.loops.max_length_s)
-    assert base.window == 5 and not base.align.enabled
+    p = with_overrides(base, ["loops.min_period_fraction=0.9", "window=7", "align.enabled=false", "loops.max_length_s=inf"])
+    assert p.loops.min_period_fraction == 0.9 and p.window == 7 and not p.align.enabled and math.isinf(p.loops.max_length_s)
+    assert base.window == 5 and base.align.enabled  # floor alignment is on by default
     assert p.name == "default+custom"
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.window = 3
@@ -95,3 +95,15 @@ def test_params_dict_round_trip_keeps_infinities():
 def test_absurd_values_are_refused_before_a_build(override, words):
     with pytest.raises(ValueError, match=words):
         with_overrides(preset("default"), [override])
+
+
+def test_the_playback_search_and_bridges_are_one_setting_from_the_paper():
+    d, p = preset("default"), preset("paper")
+    assert d.transitions.playable_only and d.transitions.select == "latency" and d.bridges.enabled and d.align.enabled
+    assert (d.transitions.leave_after_loop_s, d.transitions.land_before_loop_s) == (4.0, 4.0)
+    assert (d.bridges.latency_median_s, d.bridges.latency_worst_s, d.bridges.max_share) == (1.0, 4.0, 0.1)
+    assert not p.transitions.playable_only and p.transitions.select == "cost" and not p.bridges.enabled and not p.align.enabled
+    for bad in ("transitions.select=fastest", "bridges.blend_s=0", "bridges.max_share=2", "transitions.oneshot_land_share=1.5",
+                "transitions.leave_after_loop_s=-1", "bridges.latency_median_s=inf"):
+        with pytest.raises(ValueError, match=bad.split("=")[0]):
+            with_overrides(d, [bad])

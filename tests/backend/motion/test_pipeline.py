@@ -5,16 +5,22 @@ import json
 import numpy as np
 import pytest
 
+from kinegraph.motion.align import fit_alignment
 from kinegraph.motion.graph_json import check_graph_json
+from kinegraph.motion.playback import model_from_graph_json
 from kinegraph.motion.params import preset, with_overrides
 from kinegraph.motion.pipeline import BuildCancelled, GraphResult, apply_edits, build_graph
 from kinegraph.motion.synthetic import demo_motions
 
 
-def _dm(A, B, p, q, N):
-    """DistMotion (Eq. 2) of one pair, straight from the formula."""
+def _dm(A, B, p, q, N, aligned=False):
+    """DistMotion (Eq. 2) of one pair, straight from the formula (after the floor transform of
+    the two windows, Kovar et al., when ``aligned``)."""
     i = np.arange(1 - N, N + 1)
-    return float(np.linalg.norm(A[p + i].astype(float) - B[q + i].astype(float), axis=2).sum() / (2 * N))
+    a, b = A[p + i].astype(float), B[q + i].astype(float)
+    if aligned:
+        b = fit_alignment(a, b).apply(b).astype(float)
+    return float(np.linalg.norm(a - b, axis=2).sum() / (2 * N))
 
 
 @pytest.fixture(scope="module")
@@ -31,30 +37,86 @@ def test_graph_json_semantics(result):
     g = result.to_json()
     check_graph_json(g)
     json.dumps(g, allow_nan=False)
-    assert g["format"] == "kinegraph.graph/1" and g["fps"] == 30.0
+    assert g["format"] == "kinegraph.graph/2" and g["fps"] == 30.0
     assert [m["id"] for m in g["motions"]] == ["m1", "m2", "m3", "m4"]
-    N = result.params.window
+    N, n = result.params.window, result.params.splice.n
+    model = model_from_graph_json(g)
+    assert g["start"] == {"motion": "m1", "frame": g["motions"][0]["loop"]["start"]}
     for i, m in enumerate(g["motions"]):
         X, v = result.motions[i].joints, result.motions[i].valid
-        assert m["frames"] == len(X)
+        assert m["frames"] == len(X) and m["range"] == [model.lo[i], model.hi[i]]
         lp = m["loop"]
-        assert lp is not None and lp["start"] < lp["end"]
+        assert lp is not None and lp["start"] < lp["end"] and lp["n"] == n and lp["alignment"] is None
+        assert m["range"][0] <= lp["start"] and lp["end"] <= m["range"][1]
         # the loop pair is (start - 1, end): after frame end the player shows start
         assert abs(_dm(X, X, lp["start"] - 1, lp["end"], N) - lp["cost"]) < 1e-4
         assert g["splices"]["items"][lp["splice"]]["replaces"] == [
             [m["id"], lp["end"] - 1], [m["id"], lp["end"]], [m["id"], lp["start"]], [m["id"], lp["start"] + 1]]
     assert g["transitions"]
+    thr = result.params.transitions.max_cost_per_joint
     for t in g["transitions"]:
         a, b = result.index(t["from"]), result.index(t["to"])
         A, B = result.motions[a], result.motions[b]
-        assert abs(_dm(A.joints, B.joints, t["from_frame"], t["to_frame"] - 1, N) - t["cost"]) < 1e-4
+        # floor alignment is on by default: the cost is of the aligned windows
+        assert abs(_dm(A.joints, B.joints, t["from_frame"], t["to_frame"] - 1, N, aligned=True) - t["cost"]) < 1e-4
+        assert t["alignment"] is not None and abs(t["cost_per_joint"] - t["cost"] / 20) < 1e-6
+        # inside the ranges the search uses (docs/graph-json.md "Playback")
+        (l0, l1), (d0, d1) = g["motions"][a]["analysis"]["leave"], g["motions"][b]["analysis"]["land"]
+        if not t["synthesized"]:
+            assert l0 <= t["from_frame"] <= l1 and d0 <= t["to_frame"] <= d1
+            assert t["n"] == n and t["cost_per_joint"] <= thr and t["bridge"] is None
+        else:
+            assert t["n"] > n and t["bridge"] in ("join", "shortcut")
         la, lb = g["motions"][a]["loop"], g["motions"][b]["loop"]
-        assert la["start"] <= t["from_frame"] <= la["end"] and lb["start"] <= t["to_frame"] <= lb["end"]
-        assert set(t["quality"]) == {"seam_jerk_before", "seam_jerk_after"}
+        assert t["leaves"] == ("loop" if la["start"] <= t["from_frame"] <= la["end"] else "after-loop" if t["from_frame"] > la["end"] else "before-loop")
+        assert t["lands"] == ("loop" if lb["start"] <= t["to_frame"] <= lb["end"] else "after-loop" if t["to_frame"] > lb["end"] else "before-loop")
+        assert {"seam_jerk_before", "seam_jerk_after"} <= set(t["quality"])
+        assert g["splices"]["items"][t["splice"]]["n"] == t["n"]
     q = g["quality"]
     assert q["seam_jerk"]["after_median"] < q["seam_jerk"]["before_median"]
     assert 0.0 <= q["reachability"] <= 1.0 and q["reachability"] == g["health"]["reachability"]
+    assert q["loop_latency_median_s"] >= q["latency_median_s"] > 0 and q["oneshot_latency_median_s"] is None
+    assert len(q["latency"]) == 12 and all({"median_s", "worst_s", "loop_median_s", "loop_worst_s", "via"} <= set(x) for x in q["latency"])
+    assert g["health"]["bridges"] == [k for k, t in enumerate(g["transitions"]) if t["synthesized"]]
     assert g["params"]["name"] == "default"
+
+
+def test_a_graph_json_of_format_1_is_read_and_played_by_the_2_rules(result, tmp_path):
+    """A version stored before format /2 (one splice width, transitions inside the loops, splices.npz
+    of shape (S, 2n, 20, 3)) loads, edits and encodes as before."""
+    plain = build_graph(list(result.motions)[:3], with_overrides(preset("default"), {
+        "align.enabled": "false", "transitions.leave_after_loop_s": "0", "transitions.land_before_loop_s": "0",
+        "bridges.enabled": "false"}))
+    d = tmp_path / "v1"
+    plain.save(d)
+    g = json.loads((d / "graph.json").read_text())
+    g["format"] = "kinegraph.graph/1"
+    g.pop("start")
+    for m in g["motions"]:
+        m.pop("range")
+        if m["loop"]:
+            m["loop"].pop("n"), m["loop"].pop("alignment")
+    for t in g["transitions"]:
+        for k in ("n", "synthesized", "bridge", "leaves", "lands", "cost_per_joint"):
+            t.pop(k)
+    for it in g["splices"]["items"]:
+        it.pop("n")
+    (d / "graph.json").write_text(json.dumps(g))
+    with np.load(d / "splices.npz") as z:
+        S, n = len(z["offsets"]) - 1, plain.params.splice.n
+        np.savez_compressed(d / "splices.npz", joints=z["joints"].reshape(S, 2 * n, 20, 3), motion=z["motion"].reshape(S, 2 * n),
+                            frame=z["frame"].reshape(S, 2 * n))
+    back = GraphResult.load(d)
+    assert [t.n for t in back.transitions] == [plain.params.splice.n] * len(plain.transitions)
+    assert not any(t.synthesized for t in back.transitions)
+    for a, b in zip(back.splices(), plain.splices()):
+        np.testing.assert_allclose(a.joints, b.joints)
+    model = model_from_graph_json(g)
+    again = back.playback_model()
+    assert (model.lo, model.hi, model.start) == (again.lo, again.hi, again.start)
+    assert back.to_json()["format"] == "kinegraph.graph/2"
+    lat, lat2 = model.latency(30.0), plain.playback_model().latency(30.0)
+    assert lat == lat2  # the same graph plays the same under either reading
 
 
 def test_inputs_are_never_changed(motions):
@@ -122,8 +184,10 @@ def test_save_and_load_round_trip(result, tmp_path):
     back = GraphResult.load(tmp_path / "g")
     assert back.to_json() == result.to_json()
     for a, b in zip(back.splices(), result.splices()):
+        assert a.n == b.n
         np.testing.assert_allclose(a.joints, b.joints)
         np.testing.assert_array_equal(a.replaced, b.replaced)
+    assert [(t.n, t.synthesized, t.purpose) for t in back.transitions] == [(t.n, t.synthesized, t.purpose) for t in result.transitions]
 
 
 def _edges(r):
@@ -139,10 +203,10 @@ def test_apply_edits_resplices_only_what_changed(result):
         return v[frame - max(N, 2 * n) : frame + N + 2 * n + 2].all()
 
     src = result.transitions[0].source
-    d = next(d for d in (-1, 1, -2, 2, -3, 3) if ok(src, edges[0]["from_frame"] + d))
+    d = next(d for d in (-1, 1, -2, 2, -3, 3, -4, 4, -5, 5, -6, 6, -7, 7, -8, 8) if ok(src, edges[0]["from_frame"] + d))
     moved = dict(edges[0], from_frame=edges[0]["from_frame"] + d)
     lp = result.loops[1]
-    s = next(s for s in (lp.start + 1, lp.start - 1, lp.start + 2, lp.start - 2) if ok(1, s - 1) and ok(1, s))
+    s = next(s for s in sorted(range(lp.start - 8, lp.start + 9), key=lambda x: abs(x - lp.start)) if s != lp.start and ok(1, s - 1) and ok(1, s))
     new = apply_edits(result, loops={"m2": (s, lp.end)}, transitions=[moved] + edges[2:])
     assert new.loops[1].start == s and new.loops[1].end == lp.end
     assert new.loop_splices[1] is not result.loop_splices[1]
@@ -208,7 +272,7 @@ def test_edited_transition_gets_a_floor_alignment(motions):
 
     a = synthetic_motion("squat", reps=3, period_s=3.0, fps=30, seed=1, noise=False)
     b = synthetic_motion("squat", reps=3, period_s=3.0, fps=30, seed=2, noise=False, position=(0.4, 0.0, 3.0))
-    r = build_graph([a, b], with_overrides(preset("default"), {"align.enabled": "true"}))
+    r = build_graph([a, b], preset("default"))
     lb = r.loops[1]
     new = apply_edits(r, transitions=[{"from": "m1", "to": "m2", "from_frame": 20, "to_frame": 21}])
     t = new.transitions[0]
