@@ -142,10 +142,14 @@ def test_only_playable_frames_are_stored(small):
     for b in man["blocks"]:
         if b["holds"]["kind"] == "motion":
             stored[b["holds"]["motion"]].update(range(b["holds"]["first"], b["holds"]["first"] + b["holds"]["count"]))
-    # m1: its loop only (transitions into m1 land inside the loop)
+    # each motion's range lo..hi of the playback model (docs/graph-json.md "Shown range")
+    for m in man["motions"]:
+        assert stored[m["id"]] == set(range(m["range"][0], m["range"][1] + 1))
+    # m1: its loop (transitions into m1 land inside it, the one out of it leaves inside it)
     assert stored["m1"] == set(range(20, 110))
-    # m2: its loop plus the frames after the splice that lands at 10 (10+n .. loop start - 1)
-    assert stored["m2"] == set(range(12, 30)) | set(range(30, 100))
+    # m2: from the landing at 10 (a motion's lowest landing: a cut of rule 4 may show it) to its
+    # loop end (nothing leaves m2 after its loop)
+    assert stored["m2"] == set(range(10, 100))
     assert 0 not in stored["m1"] and 119 not in stored["m2"]
 
 
@@ -208,11 +212,18 @@ def test_latency_figures_are_the_cores(small):
     graph, motions, splices = small
     man = json.loads(encode_graph(motions, graph, splices)[MANIFEST])
     lat = {(r["from"], r["to"]): r for r in man["switch_latency"]}
-    # m1 loop 20..109 (90 frames), sources 50 and 95, n = 2: first spliced frames at 49 and 94;
-    # a tap on 49 has just missed the first and waits 94 - 49 = 45 frames
-    assert lat[("m1", "m2")]["worst_s"] == pytest.approx(45 / FPS)
-    assert lat[("m2", "m1")]["worst_s"] == pytest.approx(70 / FPS)  # one transition, a 70-frame loop
-    assert man["switch_latency"] == json.loads(json.dumps(graph_latency(graph, 2)))
+    # m1 loops 20..109 (90 frames, n = 2); m1 -> m2 leaves at 50 (first frame in place of 49),
+    # landing at 10, 20 frames before m2's loop, and at 95 (in place of 94), landing in the loop.
+    # Routes go by the time until m2's loop: standing at 49 the player waits for the second exit,
+    # 94 - 49 + 2 = 47 steps until m2's first frame; standing at 94 it goes round to the first,
+    # 49 - 94 + 90 + 2 = 47 steps too; no moment waits longer
+    assert lat[("m1", "m2")]["worst_s"] == pytest.approx(47 / FPS)
+    assert lat[("m1", "m2")]["loop_worst_s"] == pytest.approx((49 - 94 + 90 + 2 + 20) / FPS)
+    # m2 loops 30..99 (70 frames); its one exit at 70 (in place of 69): standing at 69, once round
+    assert lat[("m2", "m1")]["worst_s"] == pytest.approx((69 - 69 + 70 + 2) / FPS)
+    stated = dict(graph, transitions=[dict(t, n=2) for t in graph["transitions"]],
+                  motions=[dict(m, loop=dict(m["loop"], n=2)) for m in graph["motions"]])
+    assert man["switch_latency"] == json.loads(json.dumps(graph_latency(stated)))
 
 
 def test_quantisation_error_against_kinect_depth_noise():

@@ -22,7 +22,7 @@ def test_build_writes_graph_and_prints_summary(tmp_path, capsys):
     rc = main(["build", *files, "--out", str(out), "--param", "transitions.max_per_pair=2"])
     assert rc == 0
     g = json.loads((out / "graph.json").read_text())
-    assert g["format"] == "kinegraph.graph/1" and len(g["motions"]) == 2
+    assert g["format"] == "kinegraph.graph/2" and len(g["motions"]) == 2
     assert g["params"]["transitions"]["max_per_pair"] == 2
     assert (out / "splices.npz").exists()
     text = capsys.readouterr().out
