@@ -44,7 +44,19 @@ __all__ = [
 
 @dataclass(frozen=True)
 class DeformParams:
-    """Knobs of Embedded Deformation; weights are Sumner et al.'s.
+    """Knobs of Embedded Deformation.
+
+    Sumner, Schmid and Pauly's (2007) values, which the defaults keep: ``point_neighbors`` = 4
+    (each point follows its k = 4 nearest nodes, d_max the distance to the 5th) and the weights
+    ``w_rot``, ``w_reg``, ``w_con`` = 1, 10, 100.  Sumner et al. also use Euclidean neighbours
+    (``skeleton_aware=False``) and minimise with Gauss-Newton to convergence.  The rest is ours:
+    ``n_nodes``, ``node_neighbors``, ``damping``, ``bone_samples`` (Sumner et al.'s handles are
+    picked by the user), ``sample_points``, the distortion measure and the stopping rules.  The
+    product's defaults depart from Sumner in two places: ``skeleton_aware=True`` and
+    ``iterations=3`` (at most three Gauss-Newton iterations, so a frame whose handles move far
+    stops short of the minimum).  The ``paper`` preset (``params.preset("paper")``) runs plain
+    Sumner to convergence: ``skeleton_aware=False, iterations=10000, tolerance=0,
+    step_tolerance=1e-6, newton_below=0.01``.  See docs/clouds.md "Two variants".
 
     Attributes
     ----------
@@ -60,9 +72,21 @@ class DeformParams:
     w_rot, w_reg, w_con : float
         Energy weights (Sumner: 1, 10, 100).
     iterations : int
-        Most Gauss-Newton iterations.
+        Most Gauss-Newton iterations (linear solves, a rejected and re-damped step included).
     tolerance : float
-        Stop when an iteration lowers the energy by less than this fraction.
+        Stop when an iteration lowers the energy by less than this fraction (0 = only when it
+        does not lower it at all).
+    step_tolerance : float
+        Stop when an undamped step moves no point and no handle by more than this (metres; an
+        upper bound, ``DeformReport.last_step``); 0 = off.  A step that would raise the energy
+        while moving nothing by more than this is rounding noise at the minimum, and stops too.
+    newton_below : float
+        Once a Gauss-Newton step moves no point by more than this (metres), add the second-order
+        terms of E_rot that Gauss-Newton drops: exact Newton steps, damped and checked like the
+        Gauss-Newton ones, to the same minimum.  Gauss-Newton converges only linearly where
+        E_rot stays large at the minimum (handles that ask for stretch: the maps cannot all be
+        rotations), on real frames sometimes over thousands of iterations; Newton finishes in
+        a few.  0 = Gauss-Newton throughout.
     damping : float
         Tiny Levenberg damping of the normal equations, so parts of the graph no handle
         reaches stay where they are instead of making the system singular.
@@ -88,8 +112,10 @@ class DeformParams:
     w_rot: float = 1.0  # rotation-likeness weight (Sumner: 1)
     w_reg: float = 10.0  # neighbour-consistency weight (Sumner: 10)
     w_con: float = 100.0  # handle weight (Sumner: 100)
-    iterations: int = 3  # most Gauss-Newton iterations (2-3 reach the minimum from R = I, t = 0)
+    iterations: int = 3  # most Gauss-Newton iterations (product: 3; Sumner: until converged, see docs/clouds.md)
     tolerance: float = 1e-3  # stop at this relative energy decrease
+    step_tolerance: float = 0.0  # stop when a step moves no point more than this, metres (0 = off)
+    newton_below: float = 0.0  # exact Newton steps once a step moves no point more than this, metres (0 = never)
     damping: float = 1e-6  # Levenberg damping (keeps unreached parts still)
     bone_samples: int = 3  # handles per bone besides its joints
     sample_points: int = 5000  # points used for node sampling, 0 = all
@@ -114,7 +140,7 @@ class DeformParams:
             raise ValueError("DeformParams.bone_samples, sample_points and distortion_points must be >= 0")
         if self.distortion_neighbors < 1:
             raise ValueError(f"DeformParams.distortion_neighbors must be at least 1, got {self.distortion_neighbors}")
-        for name in ("tolerance", "damping"):  # NaN or a negative value would make Gauss-Newton meaningless
+        for name in ("tolerance", "damping", "step_tolerance", "newton_below"):  # NaN or a negative value would make Gauss-Newton meaningless
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"DeformParams.{name} must be a finite number >= 0, got {v}")
@@ -129,7 +155,7 @@ class DeformReport:
     n_nodes : int
         Nodes of the deformation graph.
     iterations : int
-        Gauss-Newton iterations run.
+        Gauss-Newton iterations run (linear solves, rejected steps included).
     e_rot, e_reg, e_con : float
         Final energies (unweighted).
     handle_shift_mean : float
@@ -139,6 +165,16 @@ class DeformReport:
     edge_distortion_mean, edge_distortion_p95 : float
         Relative change |l' - l| / l of the points' k-NN edge lengths (mean, 95th percentile);
         NaN when not measured.
+    stop : str
+        Why Gauss-Newton stopped: ``"energy"`` (relative decrease below ``tolerance``),
+        ``"step"`` (a step below ``step_tolerance``) or ``"iterations"`` (the cap).
+    last_step : float
+        Bound (m) on how far the last accepted step moved any point or handle:
+        max over nodes of |dt_j| + ||dR_j||_F r_j, r_j the farthest point or handle node j moves
+        (a point's move is a convex blend of its nodes' moves).  A large value at
+        ``stop="iterations"`` says the result was still moving when the cap stopped it; a
+        small one does not prove it converged (Gauss-Newton can creep).  0 when no step was
+        accepted.
     """
 
     n_nodes: int
@@ -151,6 +187,13 @@ class DeformReport:
     handle_residual_max: float
     edge_distortion_mean: float
     edge_distortion_p95: float
+    stop: str = "iterations"
+    last_step: float = 0.0
+
+    @property
+    def converged(self) -> bool:
+        """Stopped by a tolerance, not by the iteration cap."""
+        return self.stop != "iterations"
 
     def to_json(self) -> dict:
         return {k: (float(v) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
@@ -328,6 +371,17 @@ def _apply_impl(v, g, R, t, idx, w):
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def _node_reach(v, g, idx, out):
+    """out[j] = max(out[j], largest distance from node j to a position v (V, 3) that follows it)."""
+    for i in range(v.shape[0]):
+        for m in range(idx.shape[1]):
+            j = idx[i, m]
+            d = np.sqrt((v[i, 0] - g[j, 0]) ** 2 + (v[i, 1] - g[j, 1]) ** 2 + (v[i, 2] - g[j, 2]) ** 2)
+            if d > out[j]:
+                out[j] = d
+
+
 _apply_par = numba.njit(parallel=True, cache=True, nogil=True)(_apply_impl)
 _apply_ser = numba.njit(parallel=False, cache=True, nogil=True)(_apply_impl)
 
@@ -401,6 +455,21 @@ def _rot_terms(x: np.ndarray):
     Jr[:, 4, 3:6] = 2 * c2
     Jr[:, 5, 6:9] = 2 * c3
     return r, Jr
+
+
+def _rot_hessians() -> np.ndarray:
+    """(6, 9, 9) constant Hessians of the six E_rot residuals of ``_rot_terms`` w.r.t. (c1, c2, c3)."""
+    H = np.zeros((6, 9, 9))
+    eye = np.eye(3)
+    for a, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):  # c_i . c_j
+        H[a, 3 * i : 3 * i + 3, 3 * j : 3 * j + 3] = eye
+        H[a, 3 * j : 3 * j + 3, 3 * i : 3 * i + 3] = eye
+    for a in range(3):  # c_a . c_a - 1
+        H[3 + a, 3 * a : 3 * a + 3, 3 * a : 3 * a + 3] = 2.0 * eye
+    return H
+
+
+_ROT_HESS = _rot_hessians()
 
 
 def _unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -561,6 +630,14 @@ def embedded_deform(
     eye = sp.identity(12 * N, format="csr")
     rcols = (12 * np.arange(N))[:, None] + np.arange(9)
 
+    # points follow the same nodes whatever the maps: blend them once, and bound how far a step
+    # moves any point by how far each node reaches
+    pidx, pw = _blend(g, pts, params.point_neighbors, (label(pts), glab, allowed) if label is not None else None)
+    reach = np.zeros(N)
+    _node_reach(np.ascontiguousarray(pts, dtype=np.float64), g, pidx, reach)
+    _node_reach(h, g, hidx, reach)
+    diag_lin = A_lin.diagonal()
+
     x = np.zeros((N, 12))
     x[:, [0, 4, 8]] = 1.0  # R = I, t = 0
 
@@ -572,32 +649,57 @@ def embedded_deform(
     e_prev, _, _ = energy(x)
     lam = params.damping
     its = 0
+    stop = "iterations"
+    last_step = 0.0
+    step_tol = params.step_tolerance
+    newton = False
     while its < params.iterations:
         its += 1
         rr, Jr = _rot_terms(x)
         JtJ = np.einsum("nai,naj->nij", Jr, Jr) * params.w_rot
         Jtr = np.einsum("nai,na->ni", Jr, rr) * params.w_rot
-        B = sp.csr_matrix((JtJ.ravel(), (bi.ravel(), bj.ravel())), shape=(12 * N, 12 * N))
+        H = JtJ + np.einsum("na,aij->nij", rr, _ROT_HESS) * params.w_rot if newton else JtJ
+        B = sp.csr_matrix((H.ravel(), (bi.ravel(), bj.ravel())), shape=(12 * N, 12 * N))
         A = (A_lin + B + lam * eye).tocsc()
         grad = A_lin @ x.ravel() + b_lin
         grad[rcols] += Jtr
         # SPD system: symmetric ordering and no pivoting (about 5x faster than SuperLU's default);
         # refactored every iteration (reusing one factorisation as a CG preconditioner cost more)
-        lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-        delta = lu.solve(-grad)
-        x_new = x + delta.reshape(N, 12)
-        e, _, _ = energy(x_new)
-        if e > e_prev:  # overshoot (large rotations): damp more and retry (Levenberg-Marquardt)
+        try:
+            lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+            delta = lu.solve(-grad).reshape(N, 12)
+        except RuntimeError:  # only a Newton matrix can be singular (Gauss-Newton's is positive definite)
+            if not newton:
+                raise
             lam = max(lam, 1e-6) * 10.0
             continue
-        x, lam = x_new, max(params.damping, lam / 10.0)
+        # no point or handle moves further than this (a point's move blends its nodes' moves)
+        step = float((np.linalg.norm(delta[:, 9:], axis=1) + np.linalg.norm(delta[:, :9], axis=1) * reach).max())
+        x_new = x + delta
+        e, _, _ = energy(x_new)
+        if not e <= e_prev:  # overshoot (large rotations): damp more and retry (Levenberg-Marquardt)
+            if step_tol > 0 and step <= step_tol:  # a step that moves nothing and still does not help: at the minimum
+                stop = "step"
+                break
+            lam = max(lam, 1e-6) * 10.0
+            continue
+        small = step_tol > 0 and step <= step_tol
+        if small:  # a step shrunk by heavy damping (after rejected steps) says nothing about convergence
+            d = diag_lin.reshape(N, 12).copy()
+            d[:, :9] += np.einsum("nii->ni", JtJ)
+            small = lam <= 1e-2 * d.min()
+        newton = newton or (params.newton_below > 0 and step <= params.newton_below)
+        x, lam, last_step = x_new, max(params.damping, lam / 10.0), step
         done = e_prev - e <= params.tolerance * max(e_prev, 1e-30)
         e_prev = e
+        if small:
+            stop = "step"
+            break
         if done:
+            stop = "energy"
             break
 
     R, t = _unpack(x)
-    pidx, pw = _blend(g, pts, params.point_neighbors, (label(pts), glab, allowed) if label is not None else None)
     out = _apply(pts, g, R, t, pidx, pw)
     hd = _apply(h, g, R, t, hidx, hw)
     res = np.linalg.norm(hd - q, axis=1)
@@ -620,6 +722,8 @@ def embedded_deform(
         handle_residual_max=float(res.max()),
         edge_distortion_mean=dmean,
         edge_distortion_p95=dp95,
+        stop=stop,
+        last_step=last_step,
     )
     return out.astype(np.float32), report
 

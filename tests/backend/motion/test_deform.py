@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -145,3 +147,101 @@ def test_skeleton_aware_neighbours_keep_an_arm_beside_the_torso_from_dragging_it
     assert ra.handle_residual_mean < 0.5 * rp.handle_residual_mean
     assert ra.edge_distortion_mean < 0.5 * rp.edge_distortion_mean
     assert chamfer(aware, truth) - floor < 0.5 * (chamfer(plain, truth) - floor)
+
+
+# ------------------------------------------------------------------ the paper's ED and the product's
+def test_paper_preset_deforms_as_sumner_et_al():
+    from kinegraph.motion.params import preset
+
+    p = preset("paper").deform
+    assert not p.skeleton_aware  # Euclidean neighbourhoods
+    assert p.point_neighbors == 4 and (p.w_rot, p.w_reg, p.w_con) == (1.0, 10.0, 100.0)
+    # run to convergence: a point-movement tolerance, no relative-energy shortcut, a cap far above
+    # the 1-480 iterations real spliced frames need (docs/clouds.md)
+    assert 0 < p.step_tolerance <= 1e-5 and p.tolerance == 0 and p.iterations >= 1000
+
+
+def test_default_preset_stays_skeleton_aware_and_capped_at_three_iterations():
+    from kinegraph.motion.params import preset
+
+    d = preset("default").deform
+    assert d.skeleton_aware and d.iterations == 3 and d.step_tolerance == 0 and d == DeformParams()
+    src, dst = skeleton(0.6), skeleton(0.9, elbow=0.5)
+    hs, hd = skeleton_handles(src, dst)
+    _, rep = embedded_deform(capsule_cloud(src, 3000), hs, hd, d, skeleton=(src, BONES))
+    assert rep.iterations <= 3 and rep.stop in ("iterations", "energy")
+
+
+def _further(cloud, hs, hd, p, rep, skel):
+    """The same deformation given one more Gauss-Newton iteration (no tolerance can stop it earlier)."""
+    more = dataclasses.replace(p, iterations=rep.iterations + 1, tolerance=0.0, step_tolerance=0.0)
+    return embedded_deform(cloud, hs, hd, more, skeleton=skel)
+
+
+def test_paper_preset_result_is_converged():
+    from kinegraph.motion.params import preset
+
+    p = preset("paper").deform
+    src, dst = skeleton(0.6), skeleton(0.9, elbow=0.5)
+    cloud = capsule_cloud(src, 3000)
+    hs, hd = skeleton_handles(src, dst)
+    out, rep = embedded_deform(cloud, hs, hd, p, skeleton=(src, BONES))
+    assert rep.converged and rep.stop == "step" and rep.iterations < p.iterations
+    more, _ = _further(cloud, hs, hd, p, rep, (src, BONES))
+    assert np.abs(more - out).max() < 1e-5  # one more iteration moves no point by 10 um
+    # the Newton finish is a faster way to Gauss-Newton's own minimum, not another result
+    gn, rg = embedded_deform(cloud, hs, hd, dataclasses.replace(p, newton_below=0.0), skeleton=(src, BONES))
+    assert rg.converged and rg.iterations >= rep.iterations
+    assert np.abs(gn - out).max() < 1e-5
+    # the product's cap of 3 iterations stops short of that minimum
+    capped, rc = embedded_deform(cloud, hs, hd, dataclasses.replace(p, iterations=3, tolerance=1e-3, step_tolerance=0.0),
+                                 skeleton=(src, BONES))
+    assert not rc.converged and rc.last_step > 1e-4
+    assert np.linalg.norm(capped - out, axis=1).max() > 1e-4
+
+
+def test_last_step_bounds_how_far_the_last_iteration_moved_the_points():
+    src, dst = skeleton(0.2), skeleton(0.9, elbow=0.8)
+    cloud = capsule_cloud(src, 3000)
+    hs, hd = skeleton_handles(src, dst)
+    for aware in (False, True):
+        p = DeformParams(skeleton_aware=aware, tolerance=0.0)
+        for k in (1, 2, 4):
+            a, _ = embedded_deform(cloud, hs, hd, dataclasses.replace(p, iterations=k), skeleton=(src, BONES))
+            b, rb = embedded_deform(cloud, hs, hd, dataclasses.replace(p, iterations=k + 1), skeleton=(src, BONES))
+            moved = np.linalg.norm(b.astype(np.float64) - a, axis=1).max()
+            assert rb.last_step > 0 and moved <= rb.last_step + 1e-6  # + float32 rounding of the clouds
+
+
+def test_real_frame_paper_preset_converges_where_three_iterations_fall_short():
+    from kinegraph.motion.deform import deform_frame_cloud
+    from kinegraph.motion.io.depth_sequence import load_depth_sequence
+    from kinegraph.motion.params import preset
+    from kgtest import dataset_path
+
+    m = load_depth_sequence(dataset_path("depth_and_skeleton", "msr_action3d_a01_s01_e01"))
+    m = m[0] if isinstance(m, list) else m
+    f, k = 35, 3  # the arm at the top of the wave: handles move 7.6 cm on average
+    p = preset("paper").deform
+    out, rep = deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + k], p)
+    assert rep.handle_shift_mean > 0.05
+    assert rep.converged and rep.iterations < p.iterations
+    gn, rg = deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + k], dataclasses.replace(p, newton_below=0.0))
+    assert rg.converged and np.abs(gn - out).max() < 1e-5  # Gauss-Newton alone: the same minimum
+    cap, rc = deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + k], dataclasses.replace(p, iterations=3, tolerance=1e-3, step_tolerance=0.0))
+    aware, ra = deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + k], DeformParams())
+    aware_conv, rac = deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + k], dataclasses.replace(DeformParams(), iterations=2000, tolerance=0.0, step_tolerance=1e-6))
+    plain_gap = np.linalg.norm(cap - out, axis=1).max()
+    aware_gap = np.linalg.norm(aware - aware_conv, axis=1).max()
+    print(f"\nMSR a01 frame {f} -> {f + k}: plain ED {rep.iterations} iterations to converge ({rg.iterations} by "
+          f"Gauss-Newton alone), 3 iterations "
+          f"{plain_gap * 1000:.1f} mm short; skeleton-aware {rac.iterations} iterations, 3 {aware_gap * 1000:.1f} mm short")
+    assert plain_gap > 0.002 and aware_gap > 0.002  # both variants' capped results are mm from their minimum
+    assert not rc.converged and not ra.converged
+
+
+def test_step_tolerance_and_newton_below_must_be_finite_numbers():
+    for name in ("step_tolerance", "newton_below"):
+        for bad in (-1e-6, float("nan"), float("inf")):
+            with pytest.raises(ValueError, match=name):
+                DeformParams(**{name: bad})
