@@ -621,3 +621,70 @@ def pair_alignment(A: np.ndarray, valid_a: np.ndarray, B: np.ndarray, valid_b: n
     if not np.isfinite(D[0, 0]):
         return np.inf, None
     return float(D[0, 0]), alignment_from_pair(T[0, 0], planes, up_axis)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _aligned_pairs_kernel(Ai, Aj, Au, Bi, Bj, Bu, N, P, Q, out):  # pragma: no cover - numba
+    J = Ai.shape[1]
+    n = 2.0 * N * J
+    for k in numba.prange(P.shape[0]):
+        p = P[k]
+        q = Q[k]
+        mai = 0.0
+        maj = 0.0
+        mbi = 0.0
+        mbj = 0.0
+        sc = 0.0
+        sd = 0.0
+        for w in range(1 - N, N + 1):
+            for jj in range(J):
+                ai = Ai[p + w, jj]
+                aj = Aj[p + w, jj]
+                bi = Bi[q + w, jj]
+                bj = Bj[q + w, jj]
+                mai += ai
+                maj += aj
+                mbi += bi
+                mbj += bj
+                sc += bi * aj - bj * ai
+                sd += bi * ai + bj * aj
+        mai /= n
+        maj /= n
+        mbi /= n
+        mbj /= n
+        cr = sc - n * (mbi * maj - mbj * mai)
+        dt = sd - n * (mbi * mai + mbj * maj)
+        th = np.arctan2(cr, dt)
+        cs = np.cos(th)
+        sn = np.sin(th)
+        ti = mai - (cs * mbi - sn * mbj)
+        tj = maj - (sn * mbi + cs * mbj)
+        tot = 0.0
+        for w in range(1 - N, N + 1):
+            for jj in range(J):
+                bi = Bi[q + w, jj]
+                bj = Bj[q + w, jj]
+                ddi = Ai[p + w, jj] - (cs * bi - sn * bj + ti)
+                ddj = Aj[p + w, jj] - (sn * bi + cs * bj + tj)
+                du = Au[p + w, jj] - Bu[q + w, jj]
+                tot += np.sqrt(ddi * ddi + ddj * ddj + du * du)
+        out[k] = tot / (2 * N)
+
+
+def aligned_dist_motion_pairs(A: np.ndarray, B: np.ndarray, N: int, joint_mask: np.ndarray, P: np.ndarray, Q: np.ndarray,
+                              *, up_axis: int = 1) -> np.ndarray:
+    """Aligned DistMotion of the frame pairs (P[k], Q[k]) (float64, metres summed over joints).
+
+    The caller makes sure every window lies inside the motions and holds tracked frames only
+    (e.g. the pairs with a finite bound from ``aligned_dist_motion_bounded``).
+    """
+    ia, ib = _plane(up_axis)
+    iu = 3 - ia - ib
+    mask = np.asarray(joint_mask, dtype=bool)
+    X = np.asarray(A, dtype=np.float64)[:, mask]
+    Y = np.asarray(B, dtype=np.float64)[:, mask]
+    out = np.empty(len(P))
+    _aligned_pairs_kernel(*(np.ascontiguousarray(X[:, :, ax]) for ax in (ia, ib, iu)),
+                          *(np.ascontiguousarray(Y[:, :, ax]) for ax in (ia, ib, iu)), int(N),
+                          np.ascontiguousarray(P, dtype=np.int64), np.ascontiguousarray(Q, dtype=np.int64), out)
+    return out

@@ -32,11 +32,13 @@ import math
 import numpy as np
 
 from kinegraph.motion.activity import active_part, joint_speed
-from kinegraph.motion.align import aligned_dist_motion_bounded, pair_alignment
+from kinegraph.motion.align import aligned_dist_motion_bounded, aligned_dist_motion_pairs, pair_alignment
 from kinegraph.motion.distance import dist_motion
 from kinegraph.motion.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
 from kinegraph.motion.playback import model_of
+from kinegraph.motion.quality import accel_reference, seam_jerk
+from kinegraph.motion.splice import make_splice
 from kinegraph.motion.transitions import Query, Transition, motion_ranges, pair_search
 
 __all__ = ["bridge_half_width", "rest_frames", "components", "bridge_queries", "add_bridges", "add_shortcuts"]
@@ -99,19 +101,19 @@ def bridge_queries(joints, valid, loops, joint_masks, params: GraphParams):
     return queries
 
 
-def _best_join(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J: int, n: int, rest_a, rest_b):
-    """The join candidate of one ordered pair: the least DistMotion among frames where both
-    takes stand still, else the least overall (cost, p, q, alignment), or None.
+def _join_candidates(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J: int, n: int, rest_a, rest_b, k: int = 12):
+    """The join candidates of one ordered pair: the k of least DistMotion among frames where both
+    takes stand still, else among all frames, as (cost, p, q, alignment) in cost order.
 
     Searched by branch and bound on the lower bound of ``align.aligned_dist_motion_bounded``:
-    pairs are evaluated in order of their bound until the bound exceeds the best found.
+    pairs are evaluated in order of their bound until the bound reaches the k-th best found.
     """
     N = params.window
     ok_from, _ = splice_ready(va, n)
     _, ok_to = splice_ready(vb, n)
     (r0, r1), (c0, c1) = rows, cols
     if r1 < r0 or c1 < c0:
-        return None
+        return []
     rowok = (ca & ok_from)[r0 : r1 + 1]
     colok = np.zeros(len(vb), dtype=bool)
     colok[:-1] = cb[:-1] & ok_to[1:]
@@ -124,25 +126,63 @@ def _best_join(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J: i
     cap = params.bridges.max_cost_per_joint * J
     rest = ok & rest_a[r0 : r1 + 1, None] & rest_b[c0 + 1 : c1 + 2][None, :]  # to_frame = q + 1
     for sel in (rest, ok):  # rest stances first
-        ii, jj = np.nonzero(sel)
+        ii, jj = np.nonzero(sel & (LB <= cap))
         if not len(ii):
             continue
         order = np.argsort(LB[ii, jj], kind="stable")
-        best = None
-        for k in order:
-            lb = LB[ii[k], jj[k]]
-            if lb > cap or (best is not None and lb >= best[0]):
-                break
-            p, q = r0 + int(ii[k]), c0 + int(jj[k])
+        ii, jj, lbs = ii[order], jj[order], LB[ii, jj][order]
+        P, Q = r0 + ii, c0 + jj
+        costs = np.full(len(P), np.inf)
+        done = 0
+        chunk = 1024
+        while done < len(P):  # exact costs in order of the bound, until the bound passes the k-th best
+            part = slice(done, min(len(P), done + chunk))
             if params.align.enabled:
-                c, al = pair_alignment(A, va, B, vb, N, mask, p, q, up_axis=params.align.up_axis)
+                costs[part] = aligned_dist_motion_pairs(A, B, N, mask, P[part], Q[part], up_axis=params.align.up_axis)
             else:
-                c, al = float(lb), None
-            if c <= cap and (best is None or (c, p, q) < best[:3]):
-                best = (c, p, q, al)
-        if best is not None:
-            return best
-    return None
+                costs[part] = lbs[part]  # unaligned: the "bound" is DistMotion itself
+            done = part.stop
+            fin = np.sort(costs[:done])
+            if len(fin) >= k and done < len(P) and lbs[done] >= fin[k - 1]:
+                break
+            chunk *= 2
+        top = np.argsort(costs[:done], kind="stable")[:k]
+        out = []
+        for m in top:
+            c = float(costs[m])
+            if not (c <= cap):
+                break
+            p, q = int(P[m]), int(Q[m])
+            al = pair_alignment(A, va, B, vb, N, mask, p, q, up_axis=params.align.up_axis)[1] if params.align.enabled else None
+            out.append((c, p, q, al))
+        if out:
+            return out
+    return []
+
+
+def _smoothest(cands: list[Transition], joints, valid, masks, params: GraphParams, ref: float) -> Transition | None:
+    """The first candidate (in the order given: cheapest first) whose splice's seam jerk after
+    splicing is at most ``bridges.max_seam_jerk``, else the one of least seam jerk."""
+    best, best_j = None, np.inf
+    for t in cands:
+        n = t.half_width(params.splice.n)
+        sp = make_splice(t.source, joints[t.source], valid[t.source], t.from_frame, t.target, joints[t.target], valid[t.target],
+                         t.to_frame, n, params.splice.kind, t.alignment)
+        _, after = seam_jerk(joints[t.source], joints[t.target], sp, ref, masks[t.source] & masks[t.target])
+        after = after if np.isfinite(after) else np.inf
+        if after <= params.bridges.max_seam_jerk:
+            return t
+        if after < best_j:
+            best, best_j = t, after
+    return best
+
+
+def _seam_ok(t: Transition, joints, valid, masks, params: GraphParams, ref: float) -> bool:
+    n = t.half_width(params.splice.n)
+    sp = make_splice(t.source, joints[t.source], valid[t.source], t.from_frame, t.target, joints[t.target], valid[t.target],
+                     t.to_frame, n, params.splice.kind, t.alignment)
+    _, after = seam_jerk(joints[t.source], joints[t.target], sp, ref, masks[t.source] & masks[t.target])
+    return bool(np.isfinite(after) and after <= params.bridges.max_seam_jerk)
 
 
 def add_bridges(
@@ -175,6 +215,7 @@ def add_bridges(
     n_b = bridge_half_width(params)
     ranges = motion_ranges(joints, valid, loops, joint_masks, params, n_b)
     rest = [rest_frames(X, v, params.fps, params.window, joint_masks[i]) for i, (X, v) in enumerate(zip(joints, valid))]
+    ref = accel_reference(joints, valid, joint_masks)
     best_of: dict[tuple[int, int], tuple[tuple[int, float], Transition] | None] = {}
 
     def best(a: int, b: int):
@@ -187,12 +228,13 @@ def add_bridges(
             rows = ranges[a][0]
             land = ranges[b][1]
             cols = (max(land[0] - 1, 0), min(land[1] - 1, len(joints[b]) - 2))
-            bj = _best_join(joints[a], valid[a], candidate[a], joints[b], valid[b], candidate[b], rows, cols, params, mask, J, n_b,
-                            rest[a], rest[b])
-            if bj is not None:
-                c, p, q, al = bj
-                flag = 0 if rest[a][p] and rest[b][q + 1] else 1
-                found = ((flag, c / J), Transition(a, b, p, q, c, al, n=n_b, synthesized=True, purpose="join"))
+            cands = _join_candidates(joints[a], valid[a], candidate[a], joints[b], valid[b], candidate[b], rows, cols, params, mask,
+                                     J, n_b, rest[a], rest[b])
+            t = _smoothest([Transition(a, b, p, q, c, al, n=n_b, synthesized=True, purpose="join") for c, p, q, al in cands],
+                           joints, valid, joint_masks, params, ref)
+            if t is not None:
+                flag = 0 if rest[a][t.p] and rest[b][t.q + 1] else 1
+                found = ((flag, t.cost / J), t)
         best_of[(a, b)] = found
         return found
 
@@ -267,6 +309,7 @@ def add_shortcuts(
     n_frames = [len(X) for X in joints]
     sep = max(1, int(round(params.transitions.min_separation_s * fps)))
     pool: dict = {}
+    ref = accel_reference(joints, valid, joint_masks)
     shortlist: dict[tuple[int, int], list[Transition]] = {}
 
     def cands(a: int, c: int) -> list[Transition]:
@@ -288,6 +331,8 @@ def add_shortcuts(
                     if len(kept) == 6:
                         break
             out = [Transition(a, c, p, q, cost, aligns.get((p, q)), n=n_b, synthesized=True, purpose="shortcut") for cost, p, q in kept]
+            # a shortcut is optional: only those whose splice is as smooth as asked
+            out = [t for t in out if _seam_ok(t, joints, valid, joint_masks, params, ref)]
         shortlist[(a, c)] = out
         return out
 

@@ -59,7 +59,8 @@ class LoopParams:
     activity_fraction: float = 0.0
     #: both ends of the loop inside the motion's active part, not its idle head or tail (paper: False)
     within_active_part: bool = False
-    #: no loop when DistMotion per joint exceeds this, metres (paper: no limit = inf)
+    #: no loop when DistMotion per joint exceeds this, metres (paper: no limit = inf; the default
+    #: preset uses the transition threshold, 0.08, which is ours, not the paper's: see TransitionParams)
     max_cost_per_joint: float = math.inf
     #: largest share of untracked frames inside a loop (paper: 1 = no limit)
     max_untracked_share: float = 1.0
@@ -75,7 +76,11 @@ class LoopParams:
 class TransitionParams:
     """How transition edges between two motions are chosen (section 4.4 and its fixes)."""
 
-    #: no transition when DistMotion per joint exceeds this, metres (the paper's threshold)
+    #: no transition when DistMotion per joint exceeds this, metres. The paper uses a threshold but
+    #: gives no value; 0.08 is the product's, chosen on real Kinect v1 sessions (DESIGN.md section 4)
+    #: and measured on the shared ones: the same movement phase matches at 0.02-0.05, noise of a
+    #: person standing still stays under 0.035, whole-body pose changes are 0.18 and more, one arm
+    #: raised sideways is about 0.08 (docs/method.md "The 0.08 m per joint threshold")
     max_cost_per_joint: float = 0.08
     #: most transitions per ordered pair of motions (paper: 1)
     max_per_pair: int = 1
@@ -121,6 +126,9 @@ class BridgeParams:
     shortcut_max_cost_per_joint: float = 0.16
     #: bridges (shortcuts and joins) at most this share of all transitions; joins are always made
     max_share: float = 0.1
+    #: a join takes the cheapest candidate whose splice is at most this seam jerk (1.0 = as smooth as
+    #: the capture), the smoothest when none is; a shortcut must be (inf: cheapest regardless)
+    max_seam_jerk: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -226,6 +234,8 @@ def check_params(p: GraphParams) -> None:
         bad("bridges.shortcut_max_cost_per_joint", f"must be > 0 metres, got {bp.shortcut_max_cost_per_joint}")
     if not (0 <= bp.max_share <= 1):
         bad("bridges.max_share", f"must be in [0, 1], got {bp.max_share}")
+    if not bp.max_seam_jerk > 0:
+        bad("bridges.max_seam_jerk", f"must be > 0 (inf: no limit), got {bp.max_seam_jerk}")
     sp = p.splice
     if not (0 <= sp.n <= 30):
         bad("splice.n", f"must be 0..30 frames (0 = no splicing), got {sp.n}")
@@ -236,7 +246,16 @@ def check_params(p: GraphParams) -> None:
 
 
 def _paper() -> GraphParams:
-    return GraphParams(name="paper")
+    return GraphParams(
+        name="paper",
+        # Embedded Deformation as Sumner, Schmid and Pauly (2007) define it and the paper uses it:
+        # Euclidean neighbours (k = 4, weights 1/10/100 as in DeformParams), minimised to convergence
+        # (until a step moves no point by more than 1 um). Gauss-Newton alone needs up to ~4,200
+        # iterations on real spliced frames; Newton steps once within 1 cm reach the same minimum
+        # (to 0.002 mm) in far fewer. The cap is never what stops it (docs/clouds.md, "Two variants")
+        deform=DeformParams(skeleton_aware=False, iterations=10000, tolerance=0.0, step_tolerance=1e-6,
+                            newton_below=0.01),
+    )
 
 
 def _default() -> GraphParams:
