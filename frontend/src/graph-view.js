@@ -1,7 +1,10 @@
 // GraphView: the motion graph of the draft drawn with cytoscape (circle layout: every motion's
 // transitions stay readable however many there are between two motions):
 // motions as nodes, loops as self edges, transitions as edges, labelled with their DistMotion
-// cost (metres summed over joints; "new" until the splices are recomputed).
+// cost (metres summed over joints; "new" until the splices are recomputed). Bridges (transitions
+// the builder synthesized, graph.json `synthesized: true`) are dashed, one colour for joins (they
+// connect motions that could not reach one another) and one for shortcuts (they shorten switch
+// waits); a legend under the graph says which is which.
 
 import cytoscape from 'cytoscape';
 import { t } from './i18n.js';
@@ -20,6 +23,17 @@ export function builtTransition( graph, tr ) {
 	return i >= 0 ? { index: i, edge: graph.transitions[ i ] } : null;
 
 }
+
+/** 'join' or 'shortcut' for a bridge (graph.json transition with `synthesized: true`), else null. */
+export function bridgeKind( edge ) {
+
+	if ( ! edge || ! edge.synthesized ) return null;
+	return edge.bridge === 'shortcut' ? 'shortcut' : 'join';
+
+}
+
+// edge colours, shared by the cytoscape style and the legend
+const COLOURS = { transition: '#6c7691', loop: '#7ddc8a', join: '#ff5fa2', shortcut: '#4fd1e8', pending: '#ff9f43', warn: '#ffd24a' };
 
 function short( name ) {
 
@@ -62,7 +76,8 @@ export class GraphView {
 		draft.transitions.forEach( ( tr, i ) => {
 
 			const built = builtTransition( graph, tr );
-			els.push( { data: { id: `t${ i }`, index: i, source: tr.from, target: tr.to, label: built ? built.edge.cost.toFixed( 2 ) : 'new' }, classes: built ? '' : 'pending' } );
+			const kind = built ? bridgeKind( built.edge ) : null;
+			els.push( { data: { id: `t${ i }`, index: i, source: tr.from, target: tr.to, label: built ? built.edge.cost.toFixed( 2 ) : 'new' }, classes: built ? ( kind ? `bridge ${ kind }` : '' ) : 'pending' } );
 
 		} );
 		return els;
@@ -81,10 +96,13 @@ export class GraphView {
 			maxZoom: 1.6,
 			style: [
 				{ selector: 'node', style: { label: 'data(label)', 'text-wrap': 'wrap', 'text-max-width': 120, color: '#e8eaf0', 'font-size': 15, 'background-color': '#5b7bd6', 'text-valign': 'bottom', 'text-margin-y': 5, width: 30, height: 30 } },
-				{ selector: 'node.warn', style: { 'background-color': '#ffd24a' } },
-				{ selector: 'edge', style: { width: 1.2, 'curve-style': 'bezier', 'target-arrow-shape': 'triangle', 'arrow-scale': 0.7, 'line-color': '#6c7691', 'target-arrow-color': '#6c7691', label: 'data(label)', 'font-size': 10, color: '#9aa3b5', 'text-rotation': 'autorotate' } },
-				{ selector: 'edge.loop', style: { 'line-color': '#7ddc8a', 'target-arrow-color': '#7ddc8a', 'loop-direction': '0deg', 'loop-sweep': '50deg' } },
-				{ selector: 'edge.pending', style: { 'line-style': 'dashed', 'line-color': '#ff9f43', 'target-arrow-color': '#ff9f43' } },
+				{ selector: 'node.warn', style: { 'background-color': COLOURS.warn } },
+				{ selector: 'edge', style: { width: 1.2, 'curve-style': 'bezier', 'target-arrow-shape': 'triangle', 'arrow-scale': 0.7, 'line-color': COLOURS.transition, 'target-arrow-color': COLOURS.transition, label: 'data(label)', 'font-size': 10, color: '#9aa3b5', 'text-rotation': 'autorotate' } },
+				{ selector: 'edge.loop', style: { 'line-color': COLOURS.loop, 'target-arrow-color': COLOURS.loop, 'loop-direction': '0deg', 'loop-sweep': '50deg' } },
+				{ selector: 'edge.bridge', style: { width: 2.2, 'line-style': 'dashed', 'line-dash-pattern': [ 7, 4 ], 'z-index': 5 } },
+				{ selector: 'edge.join', style: { 'line-color': COLOURS.join, 'target-arrow-color': COLOURS.join, color: COLOURS.join } },
+				{ selector: 'edge.shortcut', style: { 'line-color': COLOURS.shortcut, 'target-arrow-color': COLOURS.shortcut, color: COLOURS.shortcut } },
+				{ selector: 'edge.pending', style: { 'line-style': 'dashed', 'line-dash-pattern': [ 3, 3 ], 'line-color': COLOURS.pending, 'target-arrow-color': COLOURS.pending } },
 				{ selector: 'edge.selected', style: { width: 4, 'line-color': '#ffffff', 'target-arrow-color': '#ffffff', color: '#ffffff', 'font-size': 14, 'z-index': 10 } },
 			],
 			layout: positions ? { name: 'preset', positions: ( n ) => positions[ n.id() ] || { x: 0, y: 0 } } : { name: 'circle', padding: 40, avoidOverlap: true, spacingFactor: 1.2, sort: ( x, y ) => x.id().localeCompare( y.id(), 'en', { numeric: true } ) },
@@ -99,6 +117,45 @@ export class GraphView {
 		this.highlight();
 		this.container.dataset.edges = String( this.editor.draft.transitions.length );
 		this.container.dataset.nodes = String( this.editor.graph.motions.length );
+		this.container.dataset.bridges = String( this.cy.edges( '.bridge' ).length );
+		this.legend();
+
+	}
+
+	// the legend under the graph: a line of each kind of edge (bridges only when there are some)
+	legend() {
+
+		let box = this.container.parentElement.querySelector( '.graph-legend' );
+		if ( ! box ) {
+
+			box = document.createElement( 'ul' );
+			box.className = 'graph-legend';
+			this.container.after( box );
+
+		}
+
+		const has = ( sel ) => this.cy.elements( sel ).length > 0;
+		const rows = [
+			[ 'transition', 'legendTransition', true ],
+			[ 'loop', 'legendLoop', true ],
+			[ 'join', 'legendJoin', has( 'edge.join' ) ],
+			[ 'shortcut', 'legendShortcut', has( 'edge.shortcut' ) ],
+			[ 'pending', 'legendPending', has( 'edge.pending' ) ],
+			[ 'warn', 'legendWarn', has( 'node.warn' ) ],
+		];
+		box.textContent = '';
+		for ( const [ kind, key, shown ] of rows ) {
+
+			if ( ! shown ) continue;
+			const li = document.createElement( 'li' );
+			li.dataset.kind = kind;
+			const mark = document.createElement( 'span' );
+			mark.className = `mark ${ kind }`;
+			mark.style.setProperty( '--colour', COLOURS[ kind ] );
+			li.append( mark, t( key ) );
+			box.append( li );
+
+		}
 
 	}
 

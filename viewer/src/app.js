@@ -484,7 +484,11 @@ function requestMotion( i ) {
 	if ( ! player ) return;
 	const r = player.request( i );
 	const name = buttons[ i ].textContent;
-	state.lastRequest = { motion: pkg.manifest.motions[ i ].id, framesPlayed: state.framesPlayed, waitFrames: r.waitFrames, waitSeconds: r.waitSeconds, ok: r.ok, route: r.route.map( ( k ) => pkg.manifest.motions[ k ].id ) };
+	// the request's answer, in player steps from state.framesPlayed at the tap: until the figure
+	// shows the target's first frame (frameWaitFrames, what the status counts down), until its loop
+	// (waitFrames), until the first transition starts (firstFrames); the route's motions (ids) and
+	// transitions (indices). -1s when it cannot be reached (yet)
+	state.lastRequest = { motion: pkg.manifest.motions[ i ].id, framesPlayed: state.framesPlayed, ok: r.ok, waitFrames: r.waitFrames, waitSeconds: r.waitSeconds, frameWaitFrames: r.frameWaitFrames, frameWaitSeconds: r.ok ? r.frameWaitFrames / player.fps : - 1, firstFrames: r.firstFrames, route: r.route.map( ( k ) => pkg.manifest.motions[ k ].id ), transitions: r.transitions };
 	if ( ! player.canReach( i ) ) {
 
 		$( 'status' ).textContent = t.unreachable( name );
@@ -499,6 +503,23 @@ function requestMotion( i ) {
 }
 
 let pendingName = '';
+
+// Steps until the figure shows the first frame of the motion asked for, from the player's state
+// (not the request's answer less the frames played since: a plan made again when blocks arrive may
+// take a quicker route): the planned transition's countdown plus the steps from its first frame to
+// the target's along the route (PlaybackModel.stepsToFirstFrame); inside a transition of the route,
+// that figure less its frames shown. Right after a request it is frameWaitFrames. null: no plan yet.
+function framesToTarget() {
+
+	const md = player.model;
+	const b = player.target;
+	if ( b < 0 ) return null;
+	if ( player.planned >= 0 ) return player.countdown + md.stepsToFirstFrame[ b ][ player.planned ];
+	const e = player.currentEdge;
+	if ( ! player.standing && e >= 0 && e < md.transitionCount && md.stepsToFirstFrame[ b ][ e ] < Infinity ) return Math.max( 0, md.stepsToFirstFrame[ b ][ e ] - player.spliceFrame );
+	return null;
+
+}
 
 function updateButtons() {
 
@@ -515,11 +536,14 @@ function updateButtons() {
 	} );
 	if ( player.pending ) {
 
-		const s = player.planned >= 0 ? player.countdown / player.fps : null;
+		const frames = framesToTarget();
+		state.switchIn = frames === null ? null : { frames, framesPlayed: state.framesPlayed }; // what the status says, and when
+		const s = frames === null ? null : frames / player.fps;
 		$( 'status' ).textContent = s !== null && s > 0.05 ? t.switching( pendingName, s ) : t.switchingNow( pendingName );
 
 	} else if ( state.phase === 'playing' ) {
 
+		state.switchIn = null;
 		$( 'status' ).textContent = '';
 
 	}

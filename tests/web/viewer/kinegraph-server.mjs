@@ -1,5 +1,6 @@
 // A real `kinegraph serve` for the browser tests: own data folder, preset admin token, loopback
-// port; an animation created, built and published through the REST API (make_share.py).
+// port (startServe); an animation created, built and published through the REST API
+// (startKinegraph: make_share.py).
 import { spawn, execFileSync } from 'node:child_process';
 import { mkdtempSync, rmSync, existsSync } from 'node:fs';
 import { createServer } from 'node:net';
@@ -26,8 +27,11 @@ function freePort() {
 
 }
 
-/** Start the server and publish an animation; { url, share, close() }. */
-export async function startKinegraph( { points = 1500 } = {} ) {
+/**
+ * Start `kinegraph serve` (embedded default: SQLite and a blob folder in a fresh temporary data
+ * folder, in-process jobs) and wait until it answers /healthz; { url, admin, close(), log() }.
+ */
+export async function startServe() {
 
 	if ( ! existsSync( KINEGRAPH ) ) throw new Error( `no ${ KINEGRAPH }: run 'make setup'` );
 	const data = mkdtempSync( join( tmpdir(), 'kg-serve-' ) );
@@ -88,13 +92,30 @@ export async function startKinegraph( { points = 1500 } = {} ) {
 
 		}
 
-		const out = execFileSync( PYTHON, [ join( HERE, 'make_share.py' ), url, admin, '--points', String( points ) ], { encoding: 'utf8', stdio: [ 'ignore', 'pipe', 'inherit' ] } );
-		const share = JSON.parse( out.trim().split( '\n' ).pop() );
-		return { url, share, close, log: () => log };
+		return { url, admin, close, log: () => log };
 
 	} catch ( err ) {
 
 		await close();
+		throw err;
+
+	}
+
+}
+
+/** Start the server and publish an animation; { url, share, close() }. */
+export async function startKinegraph( { points = 1500 } = {} ) {
+
+	const server = await startServe();
+	try {
+
+		const out = execFileSync( PYTHON, [ join( HERE, 'make_share.py' ), server.url, server.admin, '--points', String( points ) ], { encoding: 'utf8', stdio: [ 'ignore', 'pipe', 'inherit' ] } );
+		const share = JSON.parse( out.trim().split( '\n' ).pop() );
+		return { ...server, share };
+
+	} catch ( err ) {
+
+		await server.close();
 		throw err;
 
 	}
