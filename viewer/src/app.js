@@ -393,9 +393,11 @@ function setup( p, info ) {
 
 				state.lastArrival = { motion: pkg.manifest.motions[ e.motion ].id, framesPlayed: state.framesPlayed };
 				state.pending = null;
-				updateButtons();
 
 			}
+
+			// every switch, a visitor's or the way home of a motion without a loop, moves "current"
+			updateButtons();
 
 		},
 	} );

@@ -106,8 +106,9 @@ def graph_health(ids: list[str], model: PlaybackModel, loops: list[Loop | None],
         per = t.cost / max(J, 1)
         above = f", {per / threshold_per_joint:.1f} x the threshold" if threshold_per_joint else ""
         n = t.n or 0
+        why = "shorten switch waits" if t.purpose == "shortcut" else "connect the graph"
         warnings.append(f"bridge {ids[t.source]} -> {ids[t.target]} (frame {t.from_frame} -> {t.to_frame}) was synthesized to "
-                        f"connect the graph: cost {per:.3f} m per joint{above}, blended over {2 * n / fps:.2f} s")
+                        f"{why}: cost {per:.3f} m per joint{above}, blended over {2 * n / fps:.2f} s")
     reach = model.reach()
     off = ~np.eye(M, dtype=bool)
     share = float(reach[off].mean()) if M > 1 else 1.0

@@ -36,7 +36,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from kinegraph.motion.align import Alignment
-from kinegraph.motion.bridges import add_bridges, add_shortcuts
+from kinegraph.motion.bridges import add_bridges, add_shortcuts, bridge_half_width
 from kinegraph.motion.cloud_metrics import cloud_quality
 from kinegraph.motion.deform import SplicedClouds, deform_splices
 from kinegraph.motion.edit_checks import check_edits, loop_ends
@@ -774,7 +774,12 @@ def apply_edits(
             if not junction_ok(A.valid, p, B.valid, q1, n):
                 raise ValueError(f"transition {j} ({spec['from']}:{p} -> {spec['to']}:{q1}): the splice needs frames {p - 2 * n}..{p} "
                                  f"of {spec['from']} and {q1}..{q1 + 2 * n} of {spec['to']} tracked and inside the motions")
-            t = Transition(a, b, p, q1 - 1, cost, al, n=n)
+            # a hand-made edge dearer than the threshold is blended as long as a bridge when it can be
+            nt = n
+            if P.bridges.enabled and cost / max(int(np.count_nonzero(mask)), 1) > P.transitions.max_cost_per_joint:
+                nb = bridge_half_width(P)
+                nt = nb if junction_ok(A.valid, p, B.valid, q1, nb) else n
+            t = Transition(a, b, p, q1 - 1, cost, al, n=nt)
             sp = _transition_splice(motions, t, P)
             new_t.append(t)
             new_tsp.append(sp)
