@@ -60,9 +60,14 @@ def p577():
 
 @pytest.fixture(scope="module")
 def graphs(p577):
-    plain = build_graph(p577, preset("default"))
-    aligned = build_graph(p577, with_overrides(preset("default"), {"align.enabled": "true"}))
+    aligned = build_graph(p577, preset("default"))  # floor alignment is on by default
+    plain = build_graph(p577, with_overrides(preset("default"), {"align.enabled": "false"}))
     return plain, aligned
+
+
+@pytest.fixture(scope="module")
+def p565():
+    return _kindergator("p565")
 
 
 def _signal(m, kind):
@@ -93,21 +98,58 @@ def test_kindergator_repeated_exercises_loop_their_movement(graphs, index, kind)
     print(f"\n{m.name}: loop {lp.start}..{lp.end} ({lp.length} frames), period {a['period']}, cost/joint {lp.cost / 20:.3f}")
 
 
+def _junctions(r):
+    return [q for q in r.loop_quality if q is not None] + list(r.transition_quality)
+
+
+@pytest.mark.parametrize("person", ["p577", "p565"])
+def test_kindergator_every_exercise_reaches_every_other(person, graphs, p565):
+    """Issue 10's acceptance figures on the shared sessions (docs/method.md "Connected by construction")."""
+    r = graphs[1] if person == "p577" else build_graph(p565, preset("default"))
+    q, h = r.quality, r.health
+    P = r.params
+    assert q["reachability"] == 1.0 and not h.dead_ends and not h.unreachable and not h.unusable
+    # a tap while a loop plays: the first frame of the motion asked for within 1 s (median), 4 s (worst)
+    assert q["latency_median_s"] <= 1.0 and q["latency_worst_s"] <= 4.0
+    # every junction as smooth as the capture, bridges included
+    after = [x["seam_jerk_after"] for x in _junctions(r)]
+    assert all(np.isfinite(after)) and max(after) <= 1.0
+    bridges = [t for t in r.transitions if t.synthesized]
+    assert len(bridges) <= 0.1 * len(r.transitions)
+    for t in r.transitions:
+        J = int(np.count_nonzero(r.joint_masks[t.source] & r.joint_masks[t.target]))
+        if t.cost / J > P.transitions.max_cost_per_joint:
+            assert t.synthesized and t.n > P.splice.n, t
+    # the player's own figures agree with the reported ones (one model: playback.py)
+    md = r.playback_model()
+    assert (md.reach() == h.reach).all()
+    kinds = {}
+    for t in r.transitions:
+        kinds[(t.purpose or "found")] = kinds.get(t.purpose or "found", 0) + 1
+    print(f"\n{person}: {len(r.transitions)} transitions ({kinds}), reachability {q['reachability']:.2f}, latency median "
+          f"{q['latency_median_s']:.2f} s worst {q['latency_worst_s']:.2f} s (to the loop {q['loop_latency_median_s']:.2f} / "
+          f"{q['loop_latency_worst_s']:.2f} s; taps during a one-shot {q['oneshot_latency_median_s']:.2f} / "
+          f"{q['oneshot_latency_worst_s']:.2f} s), seam jerk after max {max(after):.2f} (bridges "
+          f"{q['seam_jerk']['bridges_after_max'] if q['seam_jerk']['bridges_after_max'] is not None else '-'}), "
+          f"{sum(lp is not None for lp in r.loops)} loops")
+
+
 def test_kindergator_transitions_connect_the_exercises(graphs):
     plain, aligned = graphs
     for r in graphs:
         assert r.transitions
         for t in r.transitions:
-            for idx, frame in ((t.source, t.from_frame), (t.target, t.to_frame)):
-                lp = r.loops[idx]
-                if lp is not None:
-                    assert lp.start <= frame <= lp.end
+            a = r.analysis[t.source]["leave"]
+            b = r.analysis[t.target]["land"]
+            if not t.synthesized:
+                assert a[0] <= t.from_frame <= a[1] and b[0] <= t.to_frame <= b[1]
         assert 0 < r.quality["reachability"] <= 1
         assert r.quality["seam_jerk"]["after_median"] < r.quality["seam_jerk"]["before_median"]
-    assert aligned.quality["reachability"] > plain.quality["reachability"]
+    found = lambda r: [t for t in r.transitions if not t.synthesized]
+    assert len(found(aligned)) > len(found(plain))
     for name, r in (("plain", plain), ("aligned", aligned)):
         q = r.quality
-        print(f"\n{name}: {len(r.transitions)} transitions, reachability {q['reachability']:.2f}, seam jerk "
+        print(f"\n{name}: {len(r.transitions)} transitions ({len(found(r))} found), reachability {q['reachability']:.2f}, seam jerk "
               f"{q['seam_jerk']['before_median']:.2f} -> {q['seam_jerk']['after_median']:.2f}, latency median "
               f"{q['latency_median_s']:.2f} s worst {q['latency_worst_s']:.2f} s; {len(r.health.warnings)} warnings")
 
@@ -117,8 +159,8 @@ def test_forward_lunge_needs_floor_alignment(graphs, p577):
     lunge = 4
     hip_z = [float(np.median(m.joints[:20, 0, 2])) for m in p577]
     assert hip_z[lunge] - np.median(hip_z) > 0.3  # captured about a step further back
-    e_plain = [t for t in plain.transitions if lunge in (t.source, t.target)]
-    e_al = [t for t in aligned.transitions if lunge in (t.source, t.target)]
+    e_plain = [t for t in plain.transitions if lunge in (t.source, t.target) and not t.synthesized]
+    e_al = [t for t in aligned.transitions if lunge in (t.source, t.target) and not t.synthesized]
     assert len(e_al) >= 3 * max(1, len(e_plain))
     others = {t.target if t.source == lunge else t.source for t in e_al}
     assert len(others) >= 4
