@@ -23,7 +23,9 @@ from kinegraph.db.store import read_graph_json
 
 router = APIRouter(prefix="/animations", tags=["animations"])
 
-#: aligned DistMotion is evaluated on at most this many frames per axis (each pair fits its own alignment)
+#: aligned DistMotion of every frame pair up to this many pairs (each pair fits its own alignment:
+#: about 1 s here at the most); beyond, the map samples at most ALIGNED_SAMPLES frames per axis
+ALIGNED_FULL_PAIRS = 400_000
 ALIGNED_SAMPLES = 160
 
 
@@ -46,9 +48,10 @@ def distance(_: Reader, version: VersionDep, blobs: BlobsDep,
     ``values[i][j]`` is the least DistMotion (metres summed over joints) of frames
     ``row_frames[i] .. row_frames[i] + step_rows - 1`` of ``a`` against the same span of ``b``
     (null where undefined: invalid frames or windows leaving the motion). With floor alignment
-    (``params.align.enabled``) and a != b the map is sampled at the cells' first frames.
+    (``params.align.enabled``) and a != b each pair is compared after its own floor transform; for
+    long motions (more than 400,000 pairs) the map is then sampled at the cells' first frames.
     """
-    from kinegraph.motion.align import aligned_dist_motion
+    from kinegraph.motion.align import aligned_dist_motion, aligned_dist_motion_bounded
     from kinegraph.motion.distance import dist_motion
 
     graph = json.loads(read_graph_json(blobs, version))
@@ -70,7 +73,13 @@ def distance(_: Reader, version: VersionDep, blobs: BlobsDep,
     mask = masks[ia] & masks[ib]
     Fa, Fb = A.shape[0], B.shape[0]
     aligned = bool(align.get("enabled")) and ia != ib
-    if aligned:
+    sampled = aligned and Fa * Fb > ALIGNED_FULL_PAIRS
+    if aligned and not sampled:
+        step_r, step_c = max(1, math.ceil(Fa / size)), max(1, math.ceil(Fb / size))
+        D, _ = aligned_dist_motion_bounded(A, va, B, vb, N, mask, (0, Fa - 1), (0, Fb - 1), up_axis=int(align.get("up_axis", 1)))
+        H = _pool(D, step_r, step_c)
+        rows, cols = np.arange(0, Fa, step_r), np.arange(0, Fb, step_c)
+    elif sampled:
         step_r = max(1, math.ceil(Fa / min(size, ALIGNED_SAMPLES)))
         step_c = max(1, math.ceil(Fb / min(size, ALIGNED_SAMPLES)))
         rows, cols = np.arange(0, Fa, step_r), np.arange(0, Fb, step_c)
@@ -86,7 +95,7 @@ def distance(_: Reader, version: VersionDep, blobs: BlobsDep,
     values = [[round(float(x), 4) if math.isfinite(x) else None for x in row] for row in H]
     return {
         "version_id": version.id, "a": a, "b": b, "frames_a": Fa, "frames_b": Fb, "window": N,
-        "aligned": aligned, "reduction": "sample" if aligned else "min",
+        "aligned": aligned, "reduction": "sample" if sampled else "min",
         "step_rows": step_r, "step_cols": step_c,
         "row_frames": rows.tolist(), "col_frames": cols.tolist(),
         "min": round(float(finite.min()), 4) if finite.size else None,

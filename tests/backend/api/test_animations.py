@@ -32,7 +32,7 @@ def test_build_serves_graph_quality_health_and_records_progress(built):
     g = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth())
     assert g.status_code == 200
     graph = g.json()
-    assert graph["format"] == "kinegraph.graph/1" and [m["name"] for m in graph["motions"]] == ["arm raise", "squat"]
+    assert graph["format"] == "kinegraph.graph/2" and [m["name"] for m in graph["motions"]] == ["arm raise", "squat"]
     assert all(m["loop"] is None or m["loop"]["start"] < m["loop"]["end"] for m in graph["motions"])
     q = client.get(f"/api/v1/animations/{anim['id']}/quality", headers=auth()).json()
     assert q["version_id"] == j["result_version_id"] and "seam_jerk" in q["quality"]

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from factories import auth, chunk_bytes, new_token, open_capture, put_chunk, swing, upload_motion
+from kinegraph.motion.align import aligned_dist_motion
 from kinegraph.motion.distance import dist_motion
 from kinegraph.motion.synthetic import demo_motions
 
@@ -43,8 +44,13 @@ def test_heat_map_is_the_core_distmotion_reduced_by_cell_minimum(built):
     h = r.json()
     sk = _skeletons(client, anim["id"])
     mask = sk["joint_masks"][0].astype(bool) & sk["joint_masks"][1].astype(bool)
-    D = dist_motion(sk["joints_0"], sk["valid_0"].astype(bool), sk["joints_1"], sk["valid_1"].astype(bool),
-                    graph["params"]["window"], mask).astype(np.float64)
+    A, va, B, vb = sk["joints_0"], sk["valid_0"].astype(bool), sk["joints_1"], sk["valid_1"].astype(bool)
+    N = graph["params"]["window"]
+    assert h["aligned"] == graph["params"]["align"]["enabled"] and h["reduction"] == "min"
+    if h["aligned"]:  # each pair after its own floor transform, by the reference kernel
+        D, _, _ = aligned_dist_motion(A, va, B, vb, N, mask, np.arange(len(A)), np.arange(len(B)))
+    else:
+        D = dist_motion(A, va, B, vb, N, mask).astype(np.float64)
     sr, sc = h["step_rows"], h["step_cols"]
     assert h["frames_a"] == D.shape[0] and h["frames_b"] == D.shape[1]
     assert len(h["values"]) <= 40 and len(h["values"][0]) <= 40
@@ -59,7 +65,7 @@ def test_heat_map_is_the_core_distmotion_reduced_by_cell_minimum(built):
                 assert h["values"][i][j] is None  # windows leaving the motion are undefined
     # each transition's cost lies in (or above the minimum of) the cell that holds its frame pair
     for t in graph["transitions"]:
-        if (t["from"], t["to"]) == ("m1", "m2") and t["alignment"] is None:
+        if (t["from"], t["to"]) == ("m1", "m2"):
             p, q = t["from_frame"], t["to_frame"] - 1
             assert h["values"][p // sr][q // sc] <= t["cost"] + 1e-3
 
