@@ -264,6 +264,55 @@ def varint_decode(data: bytes | np.ndarray, count: int) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------- colours
+def color_runs_encode(index: np.ndarray) -> bytes:
+    """Palette indices (uint8) as runs: for each run of equal indices, the index byte, then the
+    run's length as a LEB128 varint (``varint_encode``)."""
+    idx = np.asarray(index, np.uint8)
+    if len(idx) == 0:
+        return b""
+    starts = np.concatenate([[0], np.flatnonzero(idx[1:] != idx[:-1]) + 1])
+    lengths = np.diff(np.concatenate([starts, [len(idx)]]))
+    # interleave: index byte, then the varint bytes of its length
+    nb = 1 + (lengths >= 1 << 7).astype(np.int64) + (lengths >= 1 << 14) + (lengths >= 1 << 21)
+    out = np.zeros(int((1 + nb).sum()), np.uint8)
+    pos = np.concatenate([[0], np.cumsum(1 + nb)[:-1]])
+    out[pos] = idx[starts]
+    var = np.frombuffer(varint_encode(lengths), np.uint8)
+    vpos = np.concatenate([[0], np.cumsum(nb)[:-1]])
+    for k in range(4):
+        has = nb > k
+        out[pos[has] + 1 + k] = var[vpos[has] + k]
+    return out.tobytes()
+
+
+def color_runs_decode(data: bytes | np.ndarray, count: int) -> np.ndarray:
+    """Inverse of ``color_runs_encode``: ``count`` palette indices (uint8)."""
+    b = np.frombuffer(data, np.uint8) if isinstance(data, (bytes, bytearray, memoryview)) else np.asarray(data, np.uint8)
+    out = np.empty(count, np.uint8)
+    i = f = 0
+    while i < len(b):
+        k = int(b[i])
+        i += 1
+        n = shift = 0
+        while True:
+            if i >= len(b):
+                raise ValueError("colour runs end inside a run length: the block is damaged; download it again")
+            v = int(b[i])
+            i += 1
+            n |= (v & 0x7F) << shift
+            shift += 7
+            if v < 0x80:
+                break
+        if f + n > count:
+            raise ValueError(f"colour runs hold more than {count} points: the block is damaged; download it again")
+        out[f : f + n] = k
+        f += n
+    if f != count:
+        raise ValueError(f"colour runs hold {f} points, {count} expected: the block is damaged; download it again")
+    return out
+
+
+
 def palette_colors(colors: np.ndarray, max_colors: int = 256, seed: int = 0) -> tuple[np.ndarray, np.ndarray, int]:
     """A palette of at most ``max_colors`` colours and each point's index into it.
 
@@ -382,7 +431,11 @@ def _pack_frames(
         if params.color_palette:
             palette, index, cerr = palette_colors(cols)
             put("palette", palette)
-            put("color_index", index)
+            runs = color_runs_encode(index)
+            if len(runs) < len(index):  # points in Morton order: neighbours mostly share a colour
+                put("color_runs", np.frombuffer(runs, np.uint8))
+            else:
+                put("color_index", index)
             table["color_error"] = cerr
         else:
             put("colors", cols)
@@ -703,6 +756,8 @@ def _colors(sec: Mapping[str, Any], arr: Any, P: int) -> np.ndarray | None:
         return arr("colors", "u1", (P, 3))
     if "palette" in sec:
         palette = arr("palette", "u1", (sec["palette"][1] // 3, 3))
+        if "color_runs" in sec:
+            return palette[color_runs_decode(arr("color_runs", "u1", (sec["color_runs"][1],)), P)]
         return palette[arr("color_index", "u1", (P,))]
     return None
 
@@ -723,6 +778,8 @@ __all__ = [
     "encode_package",
     "motion_order",
     "palette_colors",
+    "color_runs_encode",
+    "color_runs_decode",
     "morton_codes",
     "morton_order",
     "varint_decode",

@@ -20,6 +20,8 @@ from kinegraph.viewer_package import (
     dequantise,
     morton_order,
     palette_colors,
+    color_runs_decode,
+    color_runs_encode,
     varint_decode,
     varint_encode,
     graph_latency,
@@ -317,3 +319,43 @@ def test_colour_palette_is_exact_up_to_256_colours_and_close_beyond():
     assert len(palette) <= 256
     # 256 cells of RGB space: mean channel error stays a few levels, the worst some tens
     assert np.abs(palette[index].astype(int) - many).mean() < 16 and err < 80
+
+
+def test_colours_of_few_values_are_stored_as_runs_and_read_back_exactly():
+    # a body of a few colours (the synthetic actor's 15): in Morton order neighbours share them
+    F, P = 12, 3000
+    rng = np.random.default_rng(3)
+    m = actor(F, P, seed=5, colors=True)
+    part = (m.points[:, 1] * 6).astype(int) % 5  # colour by height band: spatially coherent
+    cols = np.array([[200, 150, 120], [30, 30, 90], [90, 60, 40], [230, 230, 230], [10, 10, 10]], np.uint8)[part]
+    m = Motion.from_joints(m.joints, FPS, name="banded", points=m.points, point_offsets=m.point_offsets, colors=cols)
+    graph = {"format": "kinegraph.graph/2", "fps": FPS, "params": {}, "transitions": [],
+             "motions": [{"id": "m1", "name": "banded", "frames": F, "loop": None}]}
+    files = encode_graph([m], graph)
+    man = json.loads(files[MANIFEST])
+    blocks = [b for b in man["blocks"] if b["holds"]["kind"] == "motion"]
+    assert blocks and all("color_runs" in b["sections"] and "color_index" not in b["sections"] for b in blocks)
+    runs_bytes = sum(b["sections"]["color_runs"][1] for b in blocks)
+    assert runs_bytes < 0.5 * sum(b["points"] for b in blocks)  # well under one byte a point
+    dec = decode_package(files)
+    for info, blk in zip(man["blocks"], dec["blocks"]):
+        h = info["holds"]
+        for k in range(info["frames"]):
+            a, z = blk["offsets"][k], blk["offsets"][k + 1]
+            f = h["first"] + k
+            want = m.cloud_colors(f)[morton_order(quantise_frame(m.cloud(f), 8)[0])]
+            np.testing.assert_array_equal(blk["colors"][a:z], want)
+    # and random colours keep one index byte a point (runs would be longer)
+    noisy = json.loads(encode_graph([actor(F, P, seed=6, colors=True)], graph)[MANIFEST])
+    assert all("color_index" in b["sections"] for b in noisy["blocks"] if b["holds"]["kind"] == "motion")
+
+
+def test_colour_runs_round_trip_and_refuse_damage():
+    rng = np.random.default_rng(0)
+    idx = np.repeat(rng.integers(0, 256, 300).astype(np.uint8), rng.integers(1, 500, 300))
+    data = color_runs_encode(idx)
+    np.testing.assert_array_equal(color_runs_decode(data, len(idx)), idx)
+    with pytest.raises(ValueError, match="download it again"):
+        color_runs_decode(data[:-1], len(idx))
+    with pytest.raises(ValueError, match="download it again"):
+        color_runs_decode(data, len(idx) - 1)

@@ -396,8 +396,9 @@ function setup( p, info ) {
 
 			}
 
-			// every switch, a visitor's or the way home of a motion without a loop, moves "current"
-			updateButtons();
+			// every switch, a visitor's or the way home of a motion without a loop, moves "current":
+			// the buttons are updated once the step is done (the player is mid-step here)
+			buttonsStale = true;
 
 		},
 	} );
@@ -554,6 +555,7 @@ function updateButtons() {
 
 let last = 0;
 let acc = 0;
+let buttonsStale = false; // a switch happened during the last steps: update the buttons once they are done
 let dirty = true;
 let statusTimer = 0;
 
@@ -612,9 +614,10 @@ function tick( now ) {
 		state.motion = pkg.manifest.motions[ player.motion ].id;
 		state.frame = player.frame;
 		state.splice = player.splice;
-		if ( player.pending && now - statusTimer > 200 ) {
+		if ( buttonsStale || ( player.pending && now - statusTimer > 200 ) ) {
 
 			statusTimer = now;
+			buttonsStale = false;
 			updateButtons();
 
 		}

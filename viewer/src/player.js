@@ -213,7 +213,13 @@ export function decodeBlock( manifest, index, data ) {
 	const buf = blockBytes( info, data );
 	const view = sectionView( info, buf );
 	let colors = view( Uint8Array, 'colors' );
-	if ( info.sections.palette ) colors = expandPalette( view( Uint8Array, 'palette' ), view( Uint8Array, 'color_index' ), info.points );
+	if ( info.sections.palette ) {
+
+		colors = info.sections.color_runs
+			? expandRuns( view( Uint8Array, 'palette' ), view( Uint8Array, 'color_runs' ), info.points )
+			: expandPalette( view( Uint8Array, 'palette' ), view( Uint8Array, 'color_index' ), info.points );
+
+	}
 	let positions;
 	if ( manifest.quantisation.coding === 'morton-varint' ) {
 
@@ -226,6 +232,47 @@ export function decodeBlock( manifest, index, data ) {
 	}
 
 	return { positions, colors };
+
+}
+
+/**
+ * Expand palette colours (K, 3) and colour runs (per run: the index byte, then the run's length
+ * as a LEB128 varint) into (points, 3) uint8, once per block.
+ */
+export function expandRuns( palette, runs, points ) {
+
+	const out = new Uint8Array( points * 3 );
+	let f = 0;
+	let i = 0;
+	while ( i < runs.length ) {
+
+		const k = runs[ i ++ ] * 3;
+		let n = 0;
+		let shift = 0;
+		let b;
+		do {
+
+			if ( i >= runs.length ) throw new Error( 'viewer package block is damaged (colour runs end early): download it again' );
+			b = runs[ i ++ ];
+			n |= ( b & 0x7f ) << shift;
+			shift += 7;
+
+		} while ( b & 0x80 );
+
+		if ( f + n > points ) throw new Error( 'viewer package block is damaged (too many coloured points): download it again' );
+		const r = palette[ k ], g = palette[ k + 1 ], bl = palette[ k + 2 ];
+		for ( let e = f + n; f < e; f ++ ) {
+
+			out[ 3 * f ] = r;
+			out[ 3 * f + 1 ] = g;
+			out[ 3 * f + 2 ] = bl;
+
+		}
+
+	}
+
+	if ( f !== points ) throw new Error( 'viewer package block is damaged (colour runs hold too few points): download it again' );
+	return out;
 
 }
 

@@ -101,9 +101,13 @@ def bridge_queries(joints, valid, loops, joint_masks, params: GraphParams):
     return queries
 
 
-def _join_candidates(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J: int, n: int, rest_a, rest_b, k: int = 12):
+def _join_candidates(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J: int, n: int, rest_a, rest_b,
+                     loop_a: Loop | None = None, loop_b: Loop | None = None, k: int = 12):
     """The join candidates of one ordered pair: the k of least DistMotion among frames where both
-    takes stand still, else among all frames, as (cost, p, q, alignment) in cost order.
+    takes stand still; else among those leaving inside the source's loop and landing inside the
+    target's (a tap is answered within one pass, and the tablet needs no frames beyond the loops);
+    else among all frames. Returns the class (0, 1, 2) and the candidates as (cost, p, q,
+    alignment) in cost order.
 
     Searched by branch and bound on the lower bound of ``align.aligned_dist_motion_bounded``:
     pairs are evaluated in order of their bound until the bound reaches the k-th best found.
@@ -113,7 +117,7 @@ def _join_candidates(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask
     _, ok_to = splice_ready(vb, n)
     (r0, r1), (c0, c1) = rows, cols
     if r1 < r0 or c1 < c0:
-        return []
+        return 2, []
     rowok = (ca & ok_from)[r0 : r1 + 1]
     colok = np.zeros(len(vb), dtype=bool)
     colok[:-1] = cb[:-1] & ok_to[1:]
@@ -125,7 +129,11 @@ def _join_candidates(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask
     ok = np.isfinite(LB) & rowok[:, None] & colok[None, :]
     cap = params.bridges.max_cost_per_joint * J
     rest = ok & rest_a[r0 : r1 + 1, None] & rest_b[c0 + 1 : c1 + 2][None, :]  # to_frame = q + 1
-    for sel in (rest, ok):  # rest stances first
+    pr, q1 = np.arange(r0, r1 + 1), np.arange(c0, c1 + 1) + 1
+    in_a = np.ones(len(pr), bool) if loop_a is None else (pr >= loop_a.start) & (pr <= loop_a.end)
+    in_b = np.ones(len(q1), bool) if loop_b is None else (q1 >= loop_b.start) & (q1 <= loop_b.end)
+    inside = ok & in_a[:, None] & in_b[None, :]
+    for cls, sel in enumerate((rest, inside, ok)):  # rest stances first, then inside the loops
         ii, jj = np.nonzero(sel & (LB <= cap))
         if not len(ii):
             continue
@@ -156,8 +164,8 @@ def _join_candidates(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask
             al = pair_alignment(A, va, B, vb, N, mask, p, q, up_axis=params.align.up_axis)[1] if params.align.enabled else None
             out.append((c, p, q, al))
         if out:
-            return out
-    return []
+            return cls, out
+    return 2, []
 
 
 def _smoothest(cands: list[Transition], joints, valid, masks, params: GraphParams, ref: float) -> Transition | None:
@@ -228,13 +236,12 @@ def add_bridges(
             rows = ranges[a][0]
             land = ranges[b][1]
             cols = (max(land[0] - 1, 0), min(land[1] - 1, len(joints[b]) - 2))
-            cands = _join_candidates(joints[a], valid[a], candidate[a], joints[b], valid[b], candidate[b], rows, cols, params, mask,
-                                     J, n_b, rest[a], rest[b])
+            cls, cands = _join_candidates(joints[a], valid[a], candidate[a], joints[b], valid[b], candidate[b], rows, cols, params,
+                                          mask, J, n_b, rest[a], rest[b], loops[a], loops[b])
             t = _smoothest([Transition(a, b, p, q, c, al, n=n_b, synthesized=True, purpose="join") for c, p, q, al in cands],
                            joints, valid, joint_masks, params, ref)
             if t is not None:
-                flag = 0 if rest[a][t.p] and rest[b][t.q + 1] else 1
-                found = ((flag, t.cost / J), t)
+                found = ((cls, t.cost / J), t)
         best_of[(a, b)] = found
         return found
 

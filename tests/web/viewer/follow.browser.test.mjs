@@ -217,6 +217,10 @@ test( 'viewer: the camera follows the figure over several metres, keeping it in 
 				await touch( cdp, 'touchStart', [ [ 400, 400 ] ] );
 				for ( let k = 1; k <= 8; k ++ ) await touch( cdp, 'touchMove', [ [ 400 + 25 * k, 400 - 6 * k ] ] );
 				await touch( cdp, 'touchEnd', [] );
+				// a swipe starts a fling, and Chromium swallows the click of the tap that stops it: one
+				// tap on the empty floor below the figure stops it, so the next button tap is a click
+				await touch( cdp, 'touchStart', [ [ 60, 700 ] ] );
+				await touch( cdp, 'touchEnd', [] );
 				const o = await look();
 				const az = ( v ) => Math.atan2( v[ 0 ], v[ 2 ] );
 				assert.ok( Math.abs( az( o.offset ) - az( s.offset ) ) > 0.3, `orbit: azimuth ${ az( s.offset ) } -> ${ az( o.offset ) }` );

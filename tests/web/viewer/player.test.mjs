@@ -574,3 +574,35 @@ test( 'a /2 manifest: per-edge n, start, loop alignment; a range other than the 
 	assert.throws( () => new ViewerPackage( { ...m2, format: 'kinegraph.viewer/3' } ), /expected kinegraph.viewer\/2 or kinegraph.viewer\/1/ );
 
 } );
+
+test( 'colour runs expand to the same colours as one index byte a point, and damage is refused', async () => {
+
+	const { expandRuns, expandPalette } = await import( '../../../viewer/src/player.js' );
+	const palette = Uint8Array.from( [ 10, 20, 30, 40, 50, 60, 70, 80, 90 ] );
+	const index = [];
+	const runs = [];
+	for ( const [ k, n ] of [ [ 0, 3 ], [ 2, 200 ], [ 1, 1 ], [ 2, 17000 ], [ 0, 2 ] ] ) {
+
+		for ( let i = 0; i < n; i ++ ) index.push( k );
+		runs.push( k );
+		for ( let v = n; ; v >>>= 7 ) {
+
+			if ( v < 0x80 ) {
+
+				runs.push( v );
+				break;
+
+			}
+
+			runs.push( ( v & 0x7f ) | 0x80 );
+
+		}
+
+	}
+
+	const got = expandRuns( palette, Uint8Array.from( runs ), index.length );
+	assert.deepEqual( got, expandPalette( palette, Uint8Array.from( index ), index.length ) );
+	assert.throws( () => expandRuns( palette, Uint8Array.from( runs.slice( 0, - 1 ) ), index.length ), /download it again/ );
+	assert.throws( () => expandRuns( palette, Uint8Array.from( runs ), index.length - 1 ), /download it again/ );
+
+} );
