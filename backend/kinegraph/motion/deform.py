@@ -26,6 +26,8 @@ Coordinates are metres, so the paper's weights apply to metre-sized residuals.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -804,29 +806,47 @@ def deform_splices(motions, splices, params: DeformParams = DeformParams(), *, p
     if not params.enabled:
         return [None for _ in splices]
     total = sum(len(s.replaced) for s in splices)
-    done = 0
-    out: list[SplicedClouds | None] = []
-    for s in splices:
+    # every spliced frame is deformed on its own: two at a time on two cores (the numba kernels,
+    # the k-d trees and the sparse solves run without the GIL for the most part)
+    jobs = []
+    for si, s in enumerate(splices):
         rep = np.asarray(s.replaced)
         if len(rep) == 0 or not all(motions[int(mi)].has_cloud for mi, _ in rep):
-            out.append(None)
-            done += len(rep)
             continue
-        clouds, colors, reports = [], [], []
         for k, (mi, f) in enumerate(rep):
-            if cancel is not None and cancel():
-                raise InterruptedError("deformation cancelled")
-            m = motions[int(mi)]
-            bones = np.asarray(KINECT_V1_BONES, np.int64) if m.joint_set == "kinect_v1" else np.zeros((0, 2), np.int64)
-            mask = (m.joint_conf[f] > 0) & bool(m.valid[f])
-            pts, r = deform_frame_cloud(m.cloud(int(f)), m.joints[int(f)], np.asarray(s.joints[k]), params, mask=mask, bones=bones)
-            clouds.append(pts)
-            c = m.cloud_colors(int(f))
-            colors.append(None if c is None else np.array(c, copy=True))
-            reports.append(r)
+            jobs.append((si, k, int(mi), int(f)))
+
+    def one(job):
+        si, k, mi, f = job
+        if cancel is not None and cancel():
+            raise InterruptedError("deformation cancelled")
+        m = motions[mi]
+        bones = np.asarray(KINECT_V1_BONES, np.int64) if m.joint_set == "kinect_v1" else np.zeros((0, 2), np.int64)
+        mask = (m.joint_conf[f] > 0) & bool(m.valid[f])
+        return deform_frame_cloud(m.cloud(f), m.joints[f], np.asarray(splices[si].joints[k]), params, mask=mask, bones=bones)
+
+    results: dict[tuple[int, int], tuple] = {}
+    done = total - len(jobs)
+    workers = max(1, min(2, os.cpu_count() or 1, len(jobs)))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for job, res in zip(jobs, pool.map(one, jobs)):  # in order: progress and results stay deterministic
+            results[(job[0], job[1])] = res
             done += 1
             if progress is not None:
                 progress(done, total)
+    out: list[SplicedClouds | None] = []
+    for si, s in enumerate(splices):
+        rep = np.asarray(s.replaced)
+        if (si, 0) not in results:
+            out.append(None)
+            continue
+        clouds, colors, reports = [], [], []
+        for k, (mi, f) in enumerate(rep):
+            pts, r = results[(si, k)]
+            clouds.append(pts)
+            c = motions[int(mi)].cloud_colors(int(f))
+            colors.append(None if c is None else np.array(c, copy=True))
+            reports.append(r)
         offsets = np.concatenate([[0], np.cumsum([len(c) for c in clouds])]).astype(np.int64)
         pts = np.concatenate(clouds).astype(np.float32) if clouds else np.zeros((0, 3), np.float32)
         col = np.concatenate(colors) if colors and all(c is not None for c in colors) else None
