@@ -38,11 +38,15 @@ from kinegraph.motion.activity import Activity, analyse_activity
 from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_band, alignment_from_pair
 from kinegraph.motion.distance import dist_motion_band
 from kinegraph.motion.params import GraphParams
+from kinegraph.motion.quality import accel_reference, seam_jerk
+from kinegraph.motion.splice import make_splice
 
 __all__ = ["Loop", "LoopSearch", "find_loop", "splice_ready", "travel_velocity"]
 
 #: Largest band (rows x lags) held at once, entries (float32: 4 bytes each).
 _BAND_BUDGET = 24_000_000
+#: Candidates (cheapest by score) whose junction the seam check (``loops.max_seam_jerk``) tries.
+_SEAM_CANDIDATES = 8
 #: Fewest rows per chunk of the band.
 _MIN_CHUNK = 1024
 
@@ -277,6 +281,7 @@ def find_loop(
             f"{L} lags x {F} rows; set loops.max_length_s (now {lp.max_length_s}) to bound the loop length"
         )
     best = (math.inf, -1, -1, math.inf)  # score, p, q, cost
+    top: list[tuple[float, int, int, float]] = []  # the cheapest few by score, for the seam check
     count = 0
     lags = np.arange(min_lag, max_lag + 1)
     W = (lags / F) ** lp.weight_exponent if lp.weight_exponent > 0 else np.ones(L)
@@ -319,17 +324,35 @@ def find_loop(
         k = int(np.argmin(score))
         if score[k] < best[0]:
             best = (float(score[k]), int(P_[k]), int(Q_[k]), float(Dc[ii[k], jj[k]]))
+        if math.isfinite(lp.max_seam_jerk):
+            for k in np.argsort(score, kind="stable")[:_SEAM_CANDIDATES]:
+                top.append((float(score[k]), int(P_[k]), int(Q_[k]), float(Dc[ii[k], jj[k]])))
+            top = sorted(top)[:_SEAM_CANDIDATES]
     if best[1] < 0:
         why = _no_loop_reason(lp, act, min_lag, max_lag, travel if aligned else None)
         return LoopSearch(None, act, min_lag, max_lag, 0, why, travel, aligned)
-    p, q = best[1], best[2]
-    alignment = None
-    if aligned:
-        # the transform of the window at p (shown after the junction) onto the window at q
-        mask = np.ones(X.shape[1], dtype=bool) if joint_mask is None else np.asarray(joint_mask, dtype=bool)
-        _, T, planes = aligned_dist_motion(X, v, X, v, N, mask, np.array([q]), np.array([p]), up_axis=up)
-        alignment = alignment_from_pair(T[0, 0], planes, up)
-    return LoopSearch(Loop(p, q, best[3], alignment), act, min_lag, max_lag, count, "", travel, aligned)
+    mask = np.ones(X.shape[1], dtype=bool) if joint_mask is None else np.asarray(joint_mask, dtype=bool)
+
+    def loop_of(p: int, q: int, cost: float) -> Loop:
+        alignment = None
+        if aligned:
+            # the transform of the window at p (shown after the junction) onto the window at q
+            _, T, planes = aligned_dist_motion(X, v, X, v, N, mask, np.array([q]), np.array([p]), up_axis=up)
+            alignment = alignment_from_pair(T[0, 0], planes, up)
+        return Loop(p, q, cost, alignment)
+
+    chosen = loop_of(best[1], best[2], best[3])
+    if math.isfinite(lp.max_seam_jerk) and top:
+        # the best candidate whose own junction splices as smoothly as the capture moves (the
+        # motion's own 95th percentile of acceleration), else the best
+        ref = accel_reference([X], [v], mask[None, :])
+        for _, p, q, cost in top:
+            cand_loop = chosen if (p, q) == (chosen.p, chosen.q) else loop_of(p, q, cost)
+            sp = make_splice(0, X, v, cand_loop.end, 0, X, v, cand_loop.start, n, params.splice.kind, cand_loop.alignment)
+            if seam_jerk(X, X, sp, ref, mask)[1] <= lp.max_seam_jerk:
+                chosen = cand_loop
+                break
+    return LoopSearch(chosen, act, min_lag, max_lag, count, "", travel, aligned)
 
 
 def _no_loop_reason(lp, act: Activity, min_lag: int, max_lag: int, travel: float | None = None) -> str:

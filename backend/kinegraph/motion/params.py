@@ -66,6 +66,9 @@ class LoopParams:
     max_untracked_share: float = 1.0
     #: longest period searched when estimating the movement's period, seconds
     max_period_s: float = 10.0
+    #: of the few best candidates, take the first whose junction's seam jerk after splicing is at
+    #: most this (1.0 = as smooth as the motion's own movement); the best when none is (paper: inf)
+    max_seam_jerk: float = math.inf
     #: a motion whose body moves over the floor at least this fast during its active part (mean speed
     #: of the hips, m/s) travels: its loop windows are compared after floor alignment and the loop
     #: carries that transform (paper: inf = never, frames are compared in place)
@@ -202,6 +205,8 @@ def check_params(p: GraphParams) -> None:
         bad("loops.max_untracked_share", f"must be in [0, 1], got {lp.max_untracked_share}")
     if not (0 < lp.max_period_s <= 120):
         bad("loops.max_period_s", f"must be in (0, 120] seconds, got {lp.max_period_s}")
+    if not lp.max_seam_jerk > 0:
+        bad("loops.max_seam_jerk", f"must be > 0 (inf = no check), got {lp.max_seam_jerk}")
     if not lp.travel_min_speed > 0:  # NaN fails too; inf = never align a loop (the paper)
         bad("loops.travel_min_speed", f"must be > 0 metres per second (inf = never), got {lp.travel_min_speed}")
     tp = p.transitions
@@ -275,6 +280,7 @@ def _default() -> GraphParams:
             # speed beyond a shift of its hips that stays (at most 1.5 d / T for a shift d during an
             # active part of T seconds: 0.3 m over 2 s gives 0.22 m/s)
             travel_min_speed=0.3,
+            max_seam_jerk=1.0,
         ),
         transitions=TransitionParams(
             max_cost_per_joint=0.08,

@@ -191,9 +191,9 @@ def _check_walk_loop(m, lp, direction, gait):
     assert float(shift @ direction) > 0.95 * np.linalg.norm(shift)  # ... along the walking direction ...
     assert abs(np.linalg.norm(shift) - walked) < 0.15 * walked  # ... of the distance walked over the loop
     before, after, own = _seam(m, lp)
-    # as smooth as the capture: at most 1.0, or no rougher than the capture itself where the
-    # junction sits (a heel strike there is the capture's own acceleration, not the seam's)
-    assert after <= 1.0 or after <= own
+    # as smooth as the capture (loops.max_seam_jerk: of the best candidates the first that splices
+    # under 1.0 is taken; the active walk's very best one sat on a heel strike, 1.004)
+    assert after <= 1.0
     return dict(J=J, cycles=cycles, t=t, shift=shift, walked=walked, before=before, after=after, own=own)
 
 
