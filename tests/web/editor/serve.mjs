@@ -92,7 +92,7 @@ export async function stopServer( server ) {
 
 }
 
-/** RGBA pixels of a PNG (decoded by the browser of `page`). */
+/** RGBA pixels of a PNG (decoded by the browser of `page`): { width, height, data: Uint8Array }. */
 export async function pixels( page, png ) {
 
 	return page.evaluate( async ( b64 ) => {
@@ -105,9 +105,14 @@ export async function pixels( page, png ) {
 		c.height = img.height;
 		const ctx = c.getContext( '2d' );
 		ctx.drawImage( img, 0, 0 );
-		return { width: c.width, height: c.height, data: Array.from( ctx.getImageData( 0, 0, c.width, c.height ).data ) };
+		// as base64, not as an array of numbers: a million pixels as JSON numbers take the
+		// DevTools protocol tens of seconds on a busy machine, a base64 string a fraction of one
+		const data = ctx.getImageData( 0, 0, c.width, c.height ).data;
+		let bin = '';
+		for ( let i = 0; i < data.length; i += 0x8000 ) bin += String.fromCharCode.apply( null, data.subarray( i, i + 0x8000 ) );
+		return { width: c.width, height: c.height, rgba: btoa( bin ) };
 
-	}, png.toString( 'base64' ) );
+	}, png.toString( 'base64' ) ).then( ( { width, height, rgba } ) => ( { width, height, data: new Uint8Array( Buffer.from( rgba, 'base64' ) ) } ) );
 
 }
 
