@@ -19,9 +19,9 @@ from starlette.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
 from kinegraph.api.chunk_format import parse_chunk
-from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, get_or_404
+from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, not_found
 from kinegraph.api.limits import read_body
-from kinegraph.auth import Reader, Uploader
+from kinegraph.auth import CurrentUser, Principal, Reader, Uploader
 from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, CaptureChunk, Job, new_id
 from kinegraph.db.schemas import CaptureCreate, CaptureFinish, CaptureFinished, CaptureFinishing, CapturePublic
@@ -34,8 +34,22 @@ router = APIRouter(prefix="/captures", tags=["captures"])
 _HEX64 = re.compile(r"^[0-9a-fA-F]{64}$")
 
 
-def get_capture(capture_id: str, db: DbDep) -> Capture:
-    return get_or_404(db, Capture, capture_id, "capture")
+def may_use(user: Principal, c: Capture) -> bool:
+    """Whether ``user`` may reach capture ``c``: an agent token only the captures it opened (and those
+    opened before captures had owners); admin and api tokens every capture."""
+    return user.kind != "agent" or c.owner_token_id in (None, user.token_id)
+
+
+def get_capture(capture_id: str, db: DbDep, user: CurrentUser) -> Capture:
+    """The capture ``capture_id`` (404 when there is none, and for an agent token when another token
+    opened it: the same answer either way, so an agent cannot probe for other agents' captures)."""
+    c = db.get(Capture, capture_id)
+    if c is None or not may_use(user, c):
+        if user.kind == "agent":
+            raise ApiError(404, f"no capture with id {capture_id!r} opened by this agent token "
+                                f"(an agent token reaches only the captures it opened)")
+        raise not_found("capture", capture_id)
+    return c
 
 
 CaptureDep = Annotated[Capture, Depends(get_capture)]
@@ -67,26 +81,41 @@ def _finish_job(c: Capture) -> Job | None:
 
 
 @router.post("", response_model=CapturePublic, status_code=201, responses={200: {"model": CapturePublic}})
-def open_capture(_: Uploader, body: CaptureCreate, db: DbDep, response: Response) -> CapturePublic:
-    """Open a capture; the same ``client_capture_id`` again returns the same capture (200)."""
+def open_capture(user: Uploader, body: CaptureCreate, db: DbDep, response: Response) -> CapturePublic:
+    """Open a capture; the same ``client_capture_id`` again returns the same capture (200).
+
+    The capture belongs to the token that opened it: another agent token sending the same
+    ``client_capture_id`` gets 409, and 404 from the capture's routes (admin and api tokens reach
+    every capture).
+    """
     if body.client_capture_id:
         old = db.scalar(select(Capture).where(Capture.client_capture_id == body.client_capture_id))
         if old is not None:
-            response.status_code = 200
-            return public(old)
+            return _reopened(user, old, response)
     names = get_joint_set(body.joint_set, tuple(body.joint_names) if body.joint_names else None).names
     c = Capture(name=body.name, fps=body.fps, joint_set=body.joint_set, joint_names=list(names), n_joints=len(names),
                 sensor=body.sensor or "", intrinsics=body.intrinsics.model_dump() if body.intrinsics else None,
-                client_capture_id=body.client_capture_id)
+                client_capture_id=body.client_capture_id, owner_token_id=user.token_id)
     db.add(c)
     try:
         db.commit()
     except IntegrityError:  # the same client id opened concurrently
         db.rollback()
-        response.status_code = 200
-        return public(db.scalar(select(Capture).where(Capture.client_capture_id == body.client_capture_id)))
+        return _reopened(user, db.scalar(select(Capture).where(Capture.client_capture_id == body.client_capture_id)),
+                         response)
     db.refresh(c)
     return public(c)
+
+
+def _reopened(user: Principal, old: Capture, response: Response) -> CapturePublic:
+    """The answer to opening an existing ``client_capture_id``: the capture again (200) for its
+    owner, admin and api tokens; 409 for another agent token (the id is taken; nothing is changed)."""
+    if not may_use(user, old):
+        raise ApiError(409, f"client_capture_id {old.client_capture_id!r} is already used by a capture another "
+                            f"token opened; an agent token resumes only its own captures, so open this take "
+                            f"with a new client_capture_id")
+    response.status_code = 200
+    return public(old)
 
 
 @router.get("", response_model=list[CapturePublic])

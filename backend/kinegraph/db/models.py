@@ -85,6 +85,9 @@ class Capture(Base):
     finish_job_id: Mapped[str | None] = mapped_column(String(32), nullable=True)
     # why the last finish failed (the capture is "open" again then), for the agent and the editor
     finish_error: Mapped[str | None] = mapped_column(Text, nullable=True)
+    # the account token that opened the capture: an agent token reaches only its own captures
+    # (api/captures.py, get_capture); NULL for captures opened before migration 0004
+    owner_token_id: Mapped[str | None] = mapped_column(String(32), nullable=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     chunks: Mapped[list["CaptureChunk"]] = relationship(back_populates="capture", cascade="all, delete-orphan",
                                                         order_by="CaptureChunk.seq")

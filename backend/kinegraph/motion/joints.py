@@ -6,6 +6,8 @@ maps it to -1: that joint is left out of distances, never invented.
 
 from __future__ import annotations
 
+import os
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,7 +131,7 @@ def get_joint_set(name: str, names: tuple[str, ...] | None = None) -> JointSet:
     if name == "bvh":
         if not names:
             raise ValueError("joint set 'bvh' needs the joint names of the file")
-        return JointSet.from_aliases("bvh", tuple(names), BVH_ALIASES)
+        return JointSet("bvh", tuple(names), match_v1(tuple(names)))
     raise ValueError(f"unknown joint set {name!r}; known: {sorted(JOINT_SETS) + ['bvh']}")
 
 
@@ -158,6 +160,151 @@ BVH_ALIASES: dict[str, tuple[str, ...]] = {
     "AnkleRight": ("RightFoot", "Foot_R", "RightAnkle", "mixamorig:RightFoot"),
     "FootRight": ("RightToeBase", "Toes_R", "RightToe", "mixamorig:RightToeBase"),
 }
+
+
+#: Exporter vocabularies per Kinect v1 joint, as *canonical* names (see ``canonical_name``: no
+#: namespace or rig prefix, lower case, no separators, side as a ``left``/``right`` prefix), most
+#: specific first.  Consulted for the joints ``BVH_ALIASES`` did not find, never reusing a joint.
+#: Sources: Biovision (LeftUpArm/LeftLowArm/LeftUpLeg/LeftLowLeg), Mixamo and Rokoko (LeftArm,
+#: LeftForeArm, LeftUpLeg, LeftLeg, LeftToeBase; Rokoko also LeftThigh/LeftShin), 3ds Max Biped
+#: ("Bip01 L UpperArm", "Bip01 L Forearm", "Bip01 L Thigh", "Bip01 L Calf", "Bip01 L Toe0"),
+#: MotionBuilder HumanIK (Character1_LeftUpLeg ...), Xsens MVN (Pelvis, L5, T8, RightUpperArm,
+#: RightUpperLeg, RightLowerLeg; older: RightHip, RightKnee, RightAnkle, RightToe), Perception
+#: Neuron (Hips, Spine1..3, LeftArm ...), OptiTrack Motive (Hip, Ab, Chest, LUArm, LFArm, LThigh,
+#: LShin, LToe), CMU/MocapBank (LeftHip, LeftKnee, LeftAnkle, LeftShoulder, LeftElbow, LeftWrist).
+#: Order matters where vocabularies collide: Mixamo's ``LeftShoulder`` is the clavicle and
+#: ``LeftArm`` the shoulder joint, so ``arm``/``upperarm`` come before ``shoulder``; a wrist
+#: joint, when there is one, is the wrist and ``hand`` then the hand.
+V1_VOCABULARY: dict[str, tuple[str, ...]] = {
+    "HipCenter": ("hips", "hip", "pelvis", "root"),
+    "Spine": ("spine1", "spine", "ab", "abdomen", "t12", "l3", "l5", "chest", "torso", "spine2", "lowerback"),
+    "ShoulderCenter": ("neck", "neck1", "neck01", "neckbase", "lowerneck"),
+    "Head": ("head",),
+    "ShoulderLeft": ("leftarm", "leftuparm", "leftupperarm", "leftuarm", "lefthumerus", "leftshoulder"),
+    "ElbowLeft": ("leftforearm", "leftlowarm", "leftlowerarm", "leftfarm", "leftelbow"),
+    "WristLeft": ("leftwrist", "lefthand"),
+    "HandLeft": ("lefthand", "lefthandmiddle1", "lefthandindex1", "leftfingerbase", "leftfingers", "leftfinger2",
+                 "leftfinger1", "lefthandend", "leftpalm"),
+    "ShoulderRight": ("rightarm", "rightuparm", "rightupperarm", "rightuarm", "righthumerus", "rightshoulder"),
+    "ElbowRight": ("rightforearm", "rightlowarm", "rightlowerarm", "rightfarm", "rightelbow"),
+    "WristRight": ("rightwrist", "righthand"),
+    "HandRight": ("righthand", "righthandmiddle1", "righthandindex1", "rightfingerbase", "rightfingers", "rightfinger2",
+                  "rightfinger1", "righthandend", "rightpalm"),
+    "HipLeft": ("leftupleg", "leftupperleg", "leftthigh", "leftfemur", "lefthip"),
+    "KneeLeft": ("leftleg", "leftlowleg", "leftlowerleg", "leftshin", "leftcalf", "leftknee"),
+    "AnkleLeft": ("leftankle", "leftfoot"),
+    "FootLeft": ("leftfoot", "lefttoebase", "lefttoe", "lefttoe0", "lefttoes", "leftball"),
+    "HipRight": ("rightupleg", "rightupperleg", "rightthigh", "rightfemur", "righthip"),
+    "KneeRight": ("rightleg", "rightlowleg", "rightlowerleg", "rightshin", "rightcalf", "rightknee"),
+    "AnkleRight": ("rightankle", "rightfoot"),
+    "FootRight": ("rightfoot", "righttoebase", "righttoe", "righttoe0", "righttoes", "rightball"),
+}
+
+_SEP = " _-.:|"
+
+
+def strip_namespace(name: str) -> str:
+    """``"Beta:Hips"`` -> ``"Hips"``; ``"rig|grp|mixamorig1:Hips"`` -> ``"Hips"`` (Maya namespaces, DAG paths)."""
+    tail = re.split(r"[:|]", name.strip())[-1].strip()
+    return tail or name.strip()
+
+
+def common_rig_prefix(names: tuple[str, ...]) -> str:
+    """The prefix every joint name shares, cut at a word boundary, when it is a rig's prefix.
+
+    ``Character1_Hips, Character1_Spine ...`` -> ``"Character1_"``; ``mixamorigHips,
+    mixamorigSpine ...`` -> ``"mixamorig"``; ``Bip01, Bip01 Pelvis ...`` -> ``"Bip01"``.
+    A shared first letter (``Hips, Head``) is no prefix: the cut must fall before a separator or
+    before an upper-case letter that follows a lower-case letter or digit, in every name.
+    """
+    bare = [strip_namespace(n) for n in names]
+    if len(bare) < 2:
+        return ""
+    p = len(os.path.commonprefix(bare))
+    while p >= 2:
+        pre = bare[0][:p]
+        if all(_boundary(n, p) for n in bare) and any(len(n) > p for n in bare):
+            return pre
+        p -= 1
+    return ""
+
+
+def _boundary(name: str, p: int) -> bool:
+    if p >= len(name):
+        return True  # the root may be the prefix itself ("Bip01")
+    if name[p - 1] in _SEP or name[p] in _SEP:
+        return True
+    return name[p].isupper() and (name[p - 1].islower() or name[p - 1].isdigit())
+
+
+def canonical_name(name: str, prefix: str = "") -> str:
+    """A joint name as the vocabulary spells it: ``"Bip01 L Thigh"`` -> ``"leftthigh"``.
+
+    Namespace and rig ``prefix`` removed, the side (``Left``/``Right``, ``L``/``R`` before or
+    after the name, with a separator or in camel case: ``LThigh``, ``Thigh_L``, ``thigh.l``)
+    moved to the front as ``left``/``right``, then lower case without separators.
+    """
+    n = strip_namespace(name)
+    if prefix and n.startswith(prefix) and len(n) > len(prefix):
+        n = n[len(prefix):]
+    n = n.strip(_SEP)
+    side = ""
+    m = (re.match(r"^(left|right)(?=[^a-z]|$)(.*)$", n, re.I) or re.match(r"^(left|right)(.*)$", n, re.I)
+         or re.match(r"^([lr])[ _\-.](.*)$", n, re.I) or re.match(r"^([LR])([A-Z].*)$", n))
+    if m:
+        side, rest = m.group(1), m.group(2)
+    else:
+        m = re.match(r"^(.*?)[ _\-.]?(left|right)$", n, re.I) or re.match(r"^(.*?)[ _\-.]([lr])$", n, re.I)
+        if m and m.group(1):
+            rest, side = m.group(1), m.group(2)
+        else:
+            rest = n
+    side = {"l": "left", "r": "right"}.get(side.lower(), side.lower())
+    return side + re.sub(r"[ _\-.:|]", "", rest).lower()
+
+
+def match_v1(names: tuple[str, ...]) -> tuple[int, ...]:
+    """Index of each Kinect v1 joint in ``names`` (-1 where absent), found by name.
+
+    First the exact (case-insensitive) ``BVH_ALIASES``, then ``V1_VOCABULARY`` on canonical names
+    (namespaces, rig prefixes, side conventions and case removed).  No joint serves two Kinect
+    v1 joints.  Wrists are matched before hands and ankles before feet, so that a rig with both
+    a wrist and a hand joint gives each its own.
+    """
+    lower: dict[str, int] = {}
+    for i, n in enumerate(names):
+        lower.setdefault(n.lower(), i)
+    to_v1 = [-1] * len(KINECT_V1_NAMES)
+    used: set[int] = set()
+    for k, v1 in enumerate(KINECT_V1_NAMES):
+        for cand in (v1, *BVH_ALIASES.get(v1, ())):
+            i = lower.get(cand.lower())
+            if i is not None and i not in used:
+                to_v1[k] = i
+                used.add(i)
+                break
+    prefix = common_rig_prefix(names)
+    canon: dict[str, int] = {}
+    for i, n in enumerate(names):
+        canon.setdefault(canonical_name(n, prefix), i)
+    order = sorted(range(len(KINECT_V1_NAMES)), key=lambda k: KINECT_V1_NAMES[k].startswith(("Hand", "Foot")))
+    for k in order:
+        if to_v1[k] >= 0:
+            continue
+        for cand in V1_VOCABULARY[KINECT_V1_NAMES[k]]:
+            i = canon.get(cand)
+            if i is not None and i not in used:
+                to_v1[k] = i
+                used.add(i)
+                break
+    return tuple(to_v1)
+
+
+def describe_match(names: tuple[str, ...], to_v1: tuple[int, ...]) -> str:
+    """``"HipCenter=Hips, Spine=Spine1, ...; missing: Head, ..."`` for messages and ``meta``."""
+    found = [f"{v1}={names[i]}" for v1, i in zip(KINECT_V1_NAMES, to_v1) if i >= 0]
+    missing = [v1 for v1, i in zip(KINECT_V1_NAMES, to_v1) if i < 0]
+    return f"{', '.join(found) or 'none'}; missing: {', '.join(missing) or 'none'}"
 
 
 def v1_index(joint_set: JointSet) -> tuple[np.ndarray, np.ndarray]:

@@ -15,19 +15,21 @@ End Sites carry no joint; the motion's joints are the named joints.
 
 Units and axes
 --------------
-BVH files do not say their unit.  The skeleton's size decides it per file: the median over
-frames of the chain hips -> neck -> head plus thigh and shank (measured on the animated joints,
-so offsets that are placements rather than bones do not count; ~1.3 m for an adult, 1.34 m
-on the Kinder-Gator Kinect adults).  Of ``UNITS`` the scale bringing it nearest
-``TYPICAL_CHAIN_M`` wins.  On the real files (../shared/datasets/bvh) CMU 131_01/131_03 come
-out in CMU units (1/0.45 inch = 0.05644 m; chain 21.4 units -> 1.21 m, legs 0.80 m) and
-Bandai-Namco in centimetres (chain 1.28 m).  Both are y up, the
-convention of BVH; a z-up file is rotated to y up when ``up="auto"`` finds the body's long axis
-on z.  Coordinates stay in the capture's world frame (floor near y = 0), not a camera's.
+BVH files do not say their unit or up axis.  ``units.infer_unit`` measures whatever body parts
+the skeleton has (legs, trunk, arms, shoulder and hip spans, the rest pose's height) on the
+animated joints and snaps the combined scale to a unit; ``units.infer_up`` votes with the rest
+pose, trunk and legs (see ``kinegraph.motion.io.units`` for the thresholds and why).  On the real
+files (../shared/datasets/bvh) CMU 131_01/131_03 come out in CMU units (1/0.45 inch = 0.05644 m)
+and Bandai-Namco in centimetres, both y up; video2bvh's export is z up in millimetres.  The
+decision and its evidence are in ``meta["unit_inference"]`` / ``meta["up_inference"]``; the
+options ``unit_scale`` and ``up`` override them.  Coordinates stay in the capture's world frame
+(floor near y = 0), not a camera's.
 
 The joints keep the file's names (``joint_set="bvh"``); ``Motion.to_kinect_v1()`` maps them
-onto the Kinect v1 layout via ``joints.BVH_ALIASES``.  A file where fewer than
-``MIN_V1_JOINTS`` of the 20 Kinect v1 joints are found is refused (extend the alias table).
+onto the Kinect v1 layout via ``joints.match_v1`` (``BVH_ALIASES``, then exporter vocabularies on
+names without namespaces, rig prefixes, side conventions or case).  Names may hold spaces
+(3ds Max Biped).  A file where fewer than ``MIN_V1_JOINTS`` of the 20 Kinect v1 joints are found
+is refused with what was recognised.
 """
 
 from __future__ import annotations
@@ -39,22 +41,10 @@ import numpy as np
 
 from kinegraph.motion.io.errors import ReaderError
 from kinegraph.motion.io.text import decode_text, is_number, nominal_fps, stem
-from kinegraph.motion.joints import KINECT_V1_NAMES, get_joint_set
+from kinegraph.motion.io import units
+from kinegraph.motion.joints import KINECT_V1_NAMES, describe_match, get_joint_set
 from kinegraph.motion.types import MAX_FRAMES, MAX_JOINTS, Motion
 
-#: Candidate length units (name, metres per file unit), tried against an adult's size.
-UNITS: tuple[tuple[str, float], ...] = (
-    ("m", 1.0),
-    ("dm", 0.1),
-    ("cm", 0.01),
-    ("mm", 0.001),
-    ("inch", 0.0254),
-    ("cmu", 0.0254 / 0.45),
-)
-#: Hips-neck-head plus thigh and shank of an adult (metres), the size a unit is chosen to match.
-TYPICAL_CHAIN_M = 1.3
-#: Kinect v1 joint pairs whose lengths make the chain (alternatives: right leg for left).
-_CHAIN = (((0, 2),), ((2, 3),), ((12, 13), (16, 17)), ((13, 14), (17, 18)))
 #: Fewest Kinect v1 joints a BVH skeleton must map to.
 MIN_V1_JOINTS = 10
 
@@ -88,6 +78,16 @@ class _Tokens:
         self.i += 1
         return tok
 
+    def name(self, what: str) -> tuple[str, int]:
+        """A joint name: the rest of its line up to an opening brace (3ds Max Biped names hold
+        spaces: ``JOINT Bip01 L Thigh``)."""
+        tok, line = self.next(what)
+        parts = [tok]
+        while self.i < len(self.toks) and self.toks[self.i][1] == line and self.toks[self.i][0] != "{":
+            parts.append(self.toks[self.i][0])
+            self.i += 1
+        return " ".join(parts), line
+
     def expect(self, word: str) -> int:
         tok, line = self.next(repr(word))
         if tok != word:
@@ -115,7 +115,7 @@ def _parse_hierarchy(tk: _Tokens) -> list[_Joint]:
     pending_root = True
     while True:
         if pending_root:
-            name, line = tk.next("a joint name")
+            name, line = tk.name("a joint name")
             joints.append(_Joint(name, -1, np.zeros(3)))
             if len(joints) > MAX_JOINTS:
                 raise ReaderError(tk.source, f"more than {MAX_JOINTS} joints", line=line)
@@ -136,7 +136,7 @@ def _parse_hierarchy(tk: _Tokens) -> list[_Joint]:
                     raise ReaderError(tk.source, f"unknown channel {ch!r} (expected Xposition ... Zrotation)", line=cl)
                 cur.channels.append(ch)
         elif tok == "JOINT" and cur is not None:
-            name, nl = tk.next("a joint name")
+            name, nl = tk.name("a joint name")
             joints.append(_Joint(name, stack[-1], np.zeros(3)))
             if len(joints) > MAX_JOINTS:
                 raise ReaderError(tk.source, f"more than {MAX_JOINTS} joints", line=nl)
@@ -203,29 +203,13 @@ def forward_kinematics(joints: list[_Joint], values: np.ndarray) -> np.ndarray:
     return pos
 
 
-def chain_size(pos: np.ndarray, to_v1: tuple[int, ...]) -> float:
-    """Median hips-neck-head + thigh + shank length of positions (F, J, 3), in their unit.
-
-    Each segment uses the first of its alternatives whose joints exist; 0.0 when a segment has
-    none.
-    """
-    total = 0.0
-    for alternatives in _CHAIN:
-        for a, b in alternatives:
-            ia, ib = to_v1[a], to_v1[b]
-            if ia >= 0 and ib >= 0:
-                total += float(np.median(np.linalg.norm(pos[:, ia] - pos[:, ib], axis=-1)))
-                break
-        else:
-            return 0.0
-    return total
-
-
-def choose_unit(size: float) -> tuple[str, float]:
-    """The (name, metres per unit) of ``UNITS`` that makes ``size`` nearest an adult's chain."""
-    if size <= 0:
-        return UNITS[0]
-    return min(UNITS, key=lambda u: abs(math.log(size * u[1] / TYPICAL_CHAIN_M)))
+def rest_pose(joints: list[_Joint]) -> np.ndarray:
+    """Positions (J, 3) of the bind pose, file units: every rotation zero, every joint at its
+    ``OFFSET`` (position channels ignored: they animate, the offsets build the skeleton)."""
+    rest = np.zeros((len(joints), 3))
+    for k, jt in enumerate(joints):
+        rest[k] = jt.offset + (rest[jt.parent] if jt.parent >= 0 else 0.0)
+    return rest
 
 
 def read(
@@ -233,24 +217,28 @@ def read(
     *,
     source: str,
     name: str | None = None,
-    unit_scale: float | None = None,
+    unit_scale: float | str | None = None,
     up: str = "auto",
 ) -> list[Motion]:
     """Read a BVH file.
 
     Parameters
     ----------
-    unit_scale : float, optional
-        Metres per file unit; by default chosen from the skeleton's size (see module notes).
-    up : {"auto", "y", "z"}
-        The file's up axis; "auto" takes the axis along the body (hips to head).
+    unit_scale : float or str, optional
+        Metres per file unit, or a unit name (``m``, ``cm``, ``mm``, ``inch``, ``ft``, ``cmu``...);
+        by default (``None`` or ``"auto"``) inferred from the skeleton (``units.infer_unit``).
+    up : {"auto", "y", "z", "x", "-y", "-z", "-x"}
+        The file's up axis; "auto" infers it from the rest pose, trunk and legs (``units.infer_up``).
 
     Returns
     -------
     motions : list of one Motion
         ``joint_set="bvh"``, the file's joint names, positions (F, J, 3) in metres, y up.
-        ``meta`` holds ``unit``, ``unit_scale``, ``frame_time_s``, ``up_axis``.
+        ``meta`` holds ``unit``, ``unit_scale``, ``frame_time_s``, ``up_axis``, ``height_m``,
+        ``unit_inference`` and ``up_inference`` (decision, evidence) and ``joint_match``.
     """
+    given_unit = units.parse_unit(unit_scale, "unit_scale")
+    up = units.parse_up(up, "up")
     text = decode_text(data, source)
     lines = text.splitlines()
     header_end = next((i for i, ln in enumerate(lines) if ln.strip().startswith("Frame Time")), len(lines) - 1)
@@ -300,27 +288,33 @@ def read(
     jset = get_joint_set("bvh", names)
     found = [v1 for v1, i in zip(KINECT_V1_NAMES, jset.to_v1) if i >= 0]
     if len(found) < MIN_V1_JOINTS:
+        listed = ", ".join(names[:40]) + (" ..." if len(names) > 40 else "")
         raise ReaderError(
             source,
-            f"only {len(found)} of the 20 Kinect v1 joints are recognised among {list(names)[:40]}; "
+            f"only {len(found)} of the 20 Kinect v1 joints are recognised (at least {MIN_V1_JOINTS} are needed to "
+            f"compare motions): recognised {describe_match(names, jset.to_v1)}; the file's joints: {listed}. "
+            "Rename the joints in the exporter to a common rig (Mixamo, HumanIK, Biped, Biovision ...) or "
             "extend kinegraph.motion.joints.BVH_ALIASES with this skeleton's names",
         )
     pos = forward_kinematics(joints, values)
-    size = chain_size(pos, jset.to_v1)
-    if unit_scale is None:
-        if size <= 0:
-            raise ReaderError(source, "cannot tell the unit (no hips, neck, head, knee and ankle found): pass unit_scale=")
-        unit, scale = choose_unit(size)
+    rest = rest_pose(joints)
+    if given_unit is None:
+        unit, scale, unit_ev = units.infer_unit(pos, jset.to_v1, rest)
+        if unit is None:
+            raise ReaderError(source, "cannot tell the length unit: no body part could be measured; "
+                                      + units.fix_hint("unit_scale", "cm"))
     else:
-        if not (math.isfinite(unit_scale) and unit_scale > 0):
-            raise ValueError(f"unit_scale must be a positive number of metres per file unit, got {unit_scale}")
-        unit, scale = "given", float(unit_scale)
-    pos = pos * scale
-    up_axis = _up_axis(pos, jset.to_v1) if up == "auto" else up
-    if up_axis == "z":
-        pos = np.stack([pos[..., 0], pos[..., 2], -pos[..., 1]], axis=-1)
-    elif up_axis != "y":
-        raise ValueError(f"up must be 'auto', 'y' or 'z', got {up!r}")
+        unit, scale = given_unit
+        unit_ev = {"by": "option unit_scale"}
+    if up == "auto":
+        up_axis, up_ev = units.infer_up(pos, jset.to_v1, rest)
+    else:
+        up_axis, up_ev = up, {"by": "option up"}
+    pos = units.to_y_up(pos * scale, up_axis)
+    tall = units.height(pos)
+    lo, hi = units.PLAUSIBLE_HEIGHT_M
+    if not lo <= tall <= hi:
+        unit_ev = {**unit_ev, "warning": f"the figure is {tall:.2f} m tall; if that is wrong, " + units.fix_hint("unit_scale", "cm")}
     motion = Motion.from_joints(
         pos,
         nominal_fps(np.array([0, round(frame_time * 1e6)]), 1.0 / frame_time),
@@ -331,18 +325,8 @@ def read(
         joint_names=names,
         sensor="mocap",
         source=source,
-        meta={"format": "bvh", "unit": unit, "unit_scale": scale, "chain_m": round(size * scale, 4), "frame_time_s": frame_time, "up_axis": up_axis},
+        meta={"format": "bvh", "unit": unit, "unit_scale": scale, "frame_time_s": frame_time, "up_axis": up_axis,
+              "height_m": round(tall, 3), "unit_inference": unit_ev, "up_inference": up_ev,
+              "joint_match": describe_match(names, jset.to_v1)},
     )
     return [motion]
-
-
-def _up_axis(pos: np.ndarray, to_v1: tuple[int, ...]) -> str:
-    """'z' when the head sits clearly along +z from the hips (median over frames), else 'y'."""
-    hip, head = to_v1[0], to_v1[3]
-    if hip < 0 or head < 0:
-        return "y"
-    d = np.median(pos[:, head] - pos[:, hip], axis=0)
-    n = float(np.linalg.norm(d))
-    # only a clearly z-up body turns the file: a y-up person lying down must stay as it is
-    return "z" if n > 0 and d[2] > 0.8 * n else "y"
-
