@@ -52,6 +52,19 @@ def prepare(settings: Settings) -> str | None:
         engine.dispose()
 
 
+#: Longest path segment a file system names (NAME_MAX): longer ones are no file of ours.
+_MAX_SEGMENT = 255
+
+
+def _long_segment(path: str) -> JSONResponse | None:
+    """414 for a path with a segment over 255 bytes (the OS refuses to look such a name up)."""
+    longest = max((len(seg.encode()) for seg in path.split("/")), default=0)
+    if longest <= _MAX_SEGMENT:
+        return None
+    return JSONResponse({"detail": f"a path segment is {longest} bytes long, more than {_MAX_SEGMENT}; "
+                                   f"no page or file has such a name"}, 414)
+
+
 def _safe_file(root: Path, rel: str) -> Path | None:
     root = root.resolve()
     p = (root / rel).resolve()
@@ -75,6 +88,8 @@ def _mount_static(app: FastAPI, settings: Settings) -> None:
     @app.get("/v/{path:path}", include_in_schema=False)
     def viewer(path: str):
         """The tablet viewer: assets of viewer/, and viewer/index.html for /v/{token}."""
+        if (too_long := _long_segment(path)) is not None:
+            return too_long
         f = _safe_file(settings.viewer_dir, path) if path else None
         if f is None:
             f = _safe_file(settings.viewer_dir, "index.html")
@@ -86,7 +101,9 @@ def _mount_static(app: FastAPI, settings: Settings) -> None:
     def editor(path: str):
         """The editor app of frontend/ (its index.html for unknown paths)."""
         if path.startswith("api/"):
-            raise HTTPException(404, f"no API route /{path}")
+            raise HTTPException(404, f"no API route /{path[:300]}")
+        if (too_long := _long_segment(path)) is not None:
+            return too_long
         f = _safe_file(settings.frontend_dir, path) if path else None
         if f is None:
             f = _safe_file(settings.frontend_dir, "index.html")
@@ -140,6 +157,6 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["Authorization", "Content-Type", "X-Chunk-SHA256", "If-None-Match"],
                            expose_headers=["ETag"])
-    app.add_middleware(BodyLimitMiddleware, limit=settings.max_upload_bytes)
+    app.add_middleware(BodyLimitMiddleware, limit=settings.max_upload_bytes, timeout=settings.body_read_timeout_s)
     _mount_static(app, settings)
     return app

@@ -69,6 +69,27 @@ class BlobStore:
         _fsync_dir(dest.parent)
         return key
 
+    def temp_path(self, key: str) -> Path:
+        """A new empty temporary file (``.tmp-*``) in the folder of ``key``, for streaming a blob
+        to disk before ``put_file`` moves it into place. The caller removes it if it is not moved;
+        a killed process's leftovers are removed by ``sweep_temp``."""
+        dest = self.path(key)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=dest.parent)
+        os.close(fd)
+        return Path(tmp)
+
+    def put_file(self, key: str, src: str | os.PathLike) -> str:
+        """Move the file ``src`` (on the store's file system, e.g. from ``temp_path``) to ``key``
+        atomically after fsyncing it; returns the key."""
+        dest = self.path(key)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        with open(src, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(src, dest)
+        _fsync_dir(dest.parent)
+        return key
+
     def put_content(self, data: bytes, prefix: str = "content") -> str:
         """Store ``data`` under ``<prefix>/<sha256>``; storing the same bytes twice is free."""
         key = f"{prefix}/{hashlib.sha256(data).hexdigest()}"

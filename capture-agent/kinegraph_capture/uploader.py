@@ -237,7 +237,7 @@ class Uploader:
                 if motion_id is None:
                     return None
                 break
-            missing = r.json().get("missing") or []
+            missing = missing_numbers(r.json().get("missing") or [])
             if not missing:
                 raise UploadRefused(f"finish refused: {_detail(r)}")
             for seq in missing:  # the server lost or never got these: send them again
@@ -246,6 +246,19 @@ class Uploader:
                 self.put_chunk(take, capture_id, seq, entries[seq].sha256)
         take.update_manifest(motion_id=motion_id, uploaded=True, uploaded_at=time.time())
         return motion_id
+
+
+def missing_numbers(missing: list) -> list[int]:
+    """Chunk numbers of a server's ``missing``: inclusive ``[first, last]`` ranges (servers since
+    issue 13), or plain numbers (older servers)."""
+    out: list[int] = []
+    for item in missing:
+        if isinstance(item, (list, tuple)):
+            first, last = int(item[0]), int(item[1])
+            out.extend(range(first, last + 1))
+        else:
+            out.append(int(item))
+    return out
 
 
 def terminal_progress(take: Take, sent: int, total: int, sent_bytes: int) -> None:

@@ -15,6 +15,17 @@ import httpx
 import numpy as np
 
 
+def _ranges(nums: list[int]) -> list[list[int]]:
+    """Sorted numbers as inclusive [first, last] ranges, as the server summarises ``missing``."""
+    out: list[list[int]] = []
+    for n in nums:
+        if out and out[-1][1] == n - 1:
+            out[-1][1] = n
+        else:
+            out.append([n, n])
+    return out
+
+
 class WireFake:
     def __init__(self, fail_every: int = 0, fail_kind: str = "503") -> None:
         self.captures: dict[str, dict] = {}
@@ -76,7 +87,7 @@ class WireFake:
             return httpx.Response(201, json={"stored": True})
         if req.method == "POST" and m.group(2) == "/finish":
             last = json.loads(req.content)["last_seq"]
-            missing = [i for i in range(last + 1) if i not in c["chunks"]]
+            missing = _ranges([i for i in range(last + 1) if i not in c["chunks"]])
             if missing:
                 return httpx.Response(409, json={"detail": "missing", "missing": missing})
             c["status"], c["motion_id"] = "finished", c["motion_id"] or f"m-{c['id']}"
@@ -87,4 +98,4 @@ class WireFake:
         rec = sorted(c["chunks"])
         top = max(rec, default=-1)
         return {"id": c["id"], "status": c["status"], "received": rec,
-                "missing": [i for i in range(top) if i not in c["chunks"]], "frames": 0, "motion_id": c["motion_id"]}
+                "missing": _ranges([i for i in range(top) if i not in c["chunks"]]), "frames": 0, "motion_id": c["motion_id"]}

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+from pathlib import Path as PathType
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Header, Path, Query, Request, Response
@@ -20,7 +21,6 @@ from fastapi.responses import JSONResponse
 
 from kinegraph.api.chunk_format import parse_chunk
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, not_found
-from kinegraph.api.limits import read_body
 from kinegraph.auth import CurrentUser, Principal, Reader, Uploader
 from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, CaptureChunk, Job, new_id
@@ -28,6 +28,7 @@ from kinegraph.db.schemas import CaptureCreate, CaptureFinish, CaptureFinished, 
 from kinegraph.db.store import motion_key
 from kinegraph.jobs.rows import new_job
 from kinegraph.jobs.status import JobStatus
+from kinegraph.motion.io.budget import decode_budget
 from kinegraph.motion.joints import get_joint_set
 
 router = APIRouter(prefix="/captures", tags=["captures"])
@@ -64,15 +65,32 @@ def public(c: Capture) -> CapturePublic:
             status, error = "open", job.error or f"finishing was {job.status}; finish the capture again"
         else:
             job_id = c.finish_job_id
-    received = [ch.seq for ch in c.chunks]
-    top = max(received, default=-1)
-    have = set(received)
+    received = sorted(ch.seq for ch in c.chunks)
+    missing = gaps(received, received[-1] + 1 if received else 0)
     return CapturePublic(
         id=c.id, name=c.name, status=status, fps=c.fps, joint_set=c.joint_set, joints=c.n_joints,
-        received=received, missing=[i for i in range(top) if i not in have],
+        received=received, missing=missing, missing_count=sum(b - a + 1 for a, b in missing),
         frames=sum(ch.frames for ch in c.chunks), points=sum(ch.points for ch in c.chunks),
         motion_id=c.motion_id, client_capture_id=c.client_capture_id, created_at=c.created_at,
         job_id=job_id, error=error)
+
+
+def gaps(received: list[int], end: int) -> list[tuple[int, int]]:
+    """The numbers in 0..end-1 absent from the sorted ``received``, as inclusive (first, last) ranges.
+
+    Its size grows with the number of gaps, not with the sequence numbers: one chunk numbered
+    9,999 gives one range, never a list of 9,999 numbers.
+    """
+    out, nxt = [], 0
+    for s in received:
+        if s >= end:
+            break
+        if s > nxt:
+            out.append((nxt, s - 1))
+        nxt = max(nxt, s + 1)
+    if nxt < end:
+        out.append((nxt, end - 1))
+    return out
 
 
 def _finish_job(c: Capture) -> Job | None:
@@ -134,15 +152,13 @@ def get_status(_: Uploader, c: CaptureDep) -> CapturePublic:
     return public(c)
 
 
-def _digest(data: bytes, header: str) -> str:
-    """SHA-256 of ``data``, which must match the ``X-Chunk-SHA256`` header (400 otherwise)."""
+def _check_digest(digest: str, header: str) -> None:
+    """The body's SHA-256 ``digest`` must match the ``X-Chunk-SHA256`` header (400 otherwise)."""
     if not _HEX64.match(header):
         raise ApiError(400, "X-Chunk-SHA256 must be the 64 hex digits of the body's SHA-256")
-    digest = hashlib.sha256(data).hexdigest()
     if digest != header.lower():
         raise ApiError(400, f"checksum mismatch: the body's SHA-256 is {digest}, the header says {header}; "
                             f"the chunk was damaged in transit, send it again")
-    return digest
 
 
 def _already_stored(db: DbDep, capture_id: str, seq: int, digest: str) -> bool:
@@ -156,30 +172,72 @@ def _already_stored(db: DbDep, capture_id: str, seq: int, digest: str) -> bool:
 @router.put("/{capture_id}/chunks/{seq}", status_code=201, responses={200: {"description": "already stored"},
                                                                       409: {}, 400: {}, 413: {}, 422: {}})
 async def put_chunk(_: Uploader, c: CaptureDep, db: DbDep, blobs: BlobsDep, settings: SettingsDep, request: Request,
-                    response: Response, seq: int = Path(ge=0, le=1_000_000),
+                    response: Response, seq: int = Path(ge=0, le=1_000_000_000),
                     x_chunk_sha256: str = Header(description="SHA-256 of the body, 64 hex digits")) -> dict:
-    """Store chunk ``seq`` (idempotent: the same bytes again is 200; different bytes 409)."""
-    data = await read_body(request)
-    # Parsing and storing a chunk is CPU and disk work: keep it off the event loop so heartbeats,
-    # previews and other requests are not stalled while a 10 MB chunk is verified.
-    stored, answer = await run_in_threadpool(_store_chunk, c, db, blobs, settings, seq, data, x_chunk_sha256)
+    """Store chunk ``seq`` (idempotent: the same bytes again is 200; different bytes 409).
+
+    ``seq`` is 0..``max_chunks_per_capture``-1 and the body at most ``max_chunk_bytes``; the
+    body is streamed to a temporary file (hashed on the way), never held in memory.
+    """
+    if seq >= settings.max_chunks_per_capture:
+        raise ApiError(422, f"chunk number {seq} is beyond the limit of {settings.max_chunks_per_capture} chunks per "
+                            f"capture (0..{settings.max_chunks_per_capture - 1}, KINEGRAPH_MAX_CHUNKS_PER_CAPTURE)")
+    if not _HEX64.match(x_chunk_sha256):
+        raise ApiError(400, "X-Chunk-SHA256 must be the 64 hex digits of the body's SHA-256")
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > settings.max_chunk_bytes:
+        raise ApiError(413, f"chunk body of {declared} bytes is over the chunk limit of {settings.max_chunk_bytes} "
+                            f"bytes (KINEGRAPH_MAX_CHUNK_BYTES); send fewer frames per chunk")
+    tmp, digest, size = await _spool(request, blobs, settings.max_chunk_bytes)
+    try:
+        # Parsing and storing a chunk is CPU and disk work: keep it off the event loop so heartbeats,
+        # previews and other requests are not stalled while a 10 MB chunk is verified.
+        stored, answer = await run_in_threadpool(_store_chunk, c, db, blobs, settings, seq, tmp, size, digest,
+                                                 x_chunk_sha256)
+    finally:
+        tmp.unlink(missing_ok=True)
     if not stored:
         response.status_code = 200
     return answer
 
 
-def _store_chunk(c, db, blobs, settings, seq: int, data: bytes, x_chunk_sha256: str) -> tuple[bool, dict]:
-    """Verify and store one chunk; returns (newly stored, answer)."""
-    digest = _digest(data, x_chunk_sha256)
+async def _spool(request: Request, blobs: BlobsDep, limit: int) -> tuple[PathType, str, int]:
+    """Stream the body to a temporary file beside the chunks; returns (file, SHA-256, size).
+
+    413 as soon as it passes ``limit`` (for bodies without a Content-Length); the file is
+    removed on any failure (a temporary file a killed server leaves is swept at start-up).
+    """
+    tmp = blobs.temp_path("captures/chunk")
+    h, size = hashlib.sha256(), 0
+    try:
+        with open(tmp, "wb") as f:
+            async for part in request.stream():
+                size += len(part)
+                if size > limit:
+                    raise ApiError(413, f"chunk body is over the chunk limit of {limit} bytes "
+                                        f"(KINEGRAPH_MAX_CHUNK_BYTES); send fewer frames per chunk")
+                h.update(part)
+                f.write(part)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return tmp, h.hexdigest(), size
+
+
+def _store_chunk(c, db, blobs, settings, seq: int, tmp: PathType, size: int, digest: str,
+                 x_chunk_sha256: str) -> tuple[bool, dict]:
+    """Verify and store one spooled chunk; returns (newly stored, answer)."""
+    _check_digest(digest, x_chunk_sha256)
     answer = {"seq": seq, "sha256": digest, "stored": False}
     if _already_stored(db, c.id, seq, digest):
         return False, answer
     if c.status != "open":
         raise ApiError(409, f"the capture is {c.status}; open a new capture for more frames")
-    chunk = parse_chunk(data, c.n_joints, settings.max_chunk_frames, settings.max_chunk_points)
-    key = blobs.put(f"captures/{c.id}/{seq:07d}-{digest[:16]}.npz", data)
+    with decode_budget(settings.max_decode_bytes):
+        chunk = parse_chunk(tmp, c.n_joints, settings.max_chunk_frames, settings.max_chunk_points)
+    key = blobs.put_file(f"captures/{c.id}/{seq:07d}-{digest[:16]}.npz", tmp)
     db.add(CaptureChunk(capture_id=c.id, seq=seq, sha256=digest, frames=chunk.n_frames, points=chunk.n_points,
-                        size_bytes=len(data), blob_key=key))
+                        size_bytes=size, blob_key=key))
     try:
         db.commit()
     except IntegrityError:  # the same number uploaded concurrently
@@ -226,14 +284,18 @@ def finish(_: Uploader, c: CaptureDep, body: CaptureFinish, db: DbDep, blobs: Bl
         if job is not None and job.status not in (JobStatus.failed.value, JobStatus.cancelled.value):
             return _finishing(c)
         # the job gave up (its worker crashed too often) or was cancelled: finish anew
+    if body.last_seq >= settings.max_chunks_per_capture:
+        raise ApiError(422, f"last_seq {body.last_seq} is beyond the limit of {settings.max_chunks_per_capture} chunks "
+                            f"per capture (0..{settings.max_chunks_per_capture - 1}, KINEGRAPH_MAX_CHUNKS_PER_CAPTURE)")
     have = {ch.seq: ch for ch in c.chunks}
-    missing = [i for i in range(body.last_seq + 1) if i not in have]
+    missing = gaps(sorted(have), body.last_seq + 1)
     if missing:
-        raise ApiError(409, f"{len(missing)} chunk(s) missing; upload them, then finish again", missing=missing)
+        n = sum(b - a + 1 for a, b in missing)
+        raise ApiError(409, f"{n} chunk(s) missing; upload them, then finish again", missing=missing, missing_count=n)
     extra = sorted(s for s in have if s > body.last_seq)
     if extra:
-        raise ApiError(409, f"chunks {extra} lie beyond last_seq {body.last_seq}; finish with the true last number",
-                       missing=[])
+        raise ApiError(409, f"chunks {extra[:20]}{' ...' if len(extra) > 20 else ''} lie beyond last_seq "
+                            f"{body.last_seq}; finish with the true last number", missing=[], missing_count=0)
     size = sum(have[i].size_bytes for i in range(body.last_seq + 1))
     if size > settings.capture_finish_inline_bytes:
         return _queue_finish(c, body.last_seq, db, runner)

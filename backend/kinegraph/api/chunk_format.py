@@ -9,13 +9,19 @@ the API answers (400 not an npz, 413 too large, 422 wrong contents).
 from __future__ import annotations
 
 import io
+import math
+import os
 import zipfile
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 REQUIRED = ("timestamps_us", "joints", "joint_conf")
 OPTIONAL = ("valid", "points", "point_offsets", "colors")
+KNOWN = REQUIRED + OPTIONAL
+#: Decoded bytes per frame and per point a chunk may hold besides joints (8-byte dtypes at most).
+_ITEM_MAX = 8
 
 
 class ChunkError(ValueError):
@@ -48,41 +54,92 @@ class Chunk:
         return 0 if self.points is None else int(self.points.shape[0])
 
 
-def _headers(data: bytes, max_member_bytes: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+def _source(data: Any) -> Any:
+    """A seekable binary file for ``data``: bytes, a path (a stored or spooled chunk) or a file."""
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        return io.BytesIO(data)
+    if isinstance(data, (str, os.PathLike)):
+        return open(data, "rb")
+    return data
+
+
+def _headers(fh: Any, max_member_bytes: int) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Each member's declared (shape, dtype), read from its ``.npy`` header without inflating it.
+
+    Unknown members are refused, and so is a member whose inflated size differs from what its
+    header declares (a zero-filled tail would otherwise be inflated for nothing).
+    """
     try:
-        zf = zipfile.ZipFile(io.BytesIO(data))
-        names = zf.namelist()
+        zf = zipfile.ZipFile(fh)
+        infos = zf.infolist()
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
         raise ChunkError(400, f"chunk is not an .npz file ({exc}); send the bytes of numpy.savez") from None
     out = {}
-    for member in names:
+    for info in infos:
+        member = info.filename
         if not member.endswith(".npy"):
             raise ChunkError(400, f"chunk member {member!r} is not a .npy array; send the bytes of numpy.savez")
-        info = zf.getinfo(member)
+        if member[:-4] not in KNOWN:
+            raise ChunkError(422, f"chunk member {member!r} is not an array of the wire format; a chunk holds only "
+                                  f"{', '.join(KNOWN)} (backend/docs/wire-format.md)")
+        if member[:-4] in out:
+            raise ChunkError(422, f"chunk member {member!r} appears twice")
         if info.file_size > max_member_bytes:
             raise ChunkError(413, f"array {member[:-4]!r} is {info.file_size} bytes uncompressed, more than the "
                                   f"chunk limit of {max_member_bytes}; send fewer frames per chunk")
         try:
-            with zf.open(member) as f:
+            with zf.open(info) as f:
                 version = np.lib.format.read_magic(f)
                 if version == (1, 0):
                     shape, _fortran, dtype = np.lib.format.read_array_header_1_0(f)
                 else:
                     shape, _fortran, dtype = np.lib.format.read_array_header_2_0(f)
+                header_len = f.tell()
         except (ValueError, OSError, EOFError, zipfile.BadZipFile, RuntimeError) as exc:
             raise ChunkError(400, f"chunk member {member!r} is not a readable .npy array ({exc})") from None
         if dtype.hasobject:
             raise ChunkError(422, f"array {member[:-4]!r} holds Python objects; only numeric arrays are accepted")
-        out[member[:-4]] = (tuple(shape), dtype)
+        declared = math.prod(int(d) for d in shape) * dtype.itemsize
+        if declared > max_member_bytes:
+            raise ChunkError(413, f"array {member[:-4]!r} declares shape {tuple(shape)} ({declared} bytes), more than "
+                                  f"the chunk limit of {max_member_bytes} bytes per array; send fewer frames per chunk")
+        if info.file_size != header_len + declared:
+            raise ChunkError(400, f"chunk member {member!r} holds {info.file_size - header_len} bytes of data but its "
+                                  f"header declares shape {tuple(shape)} of {dtype} ({declared} bytes): damaged or "
+                                  f"padded; send the bytes of numpy.savez")
+        out[member[:-4]] = (tuple(int(d) for d in shape), dtype)
     return out
 
 
-def _load(data: bytes) -> dict[str, np.ndarray]:
+def _load(fh: Any) -> dict[str, np.ndarray]:
     try:
-        with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+        fh.seek(0)
+        with np.load(fh, allow_pickle=False) as npz:
             return {k: npz[k] for k in npz.files}
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, RuntimeError) as exc:
         raise ChunkError(400, f"chunk is not a readable .npz file ({exc})") from None
+
+
+def _check_declared(headers: dict[str, tuple[tuple[int, ...], np.dtype]], fc: int, n_joints: int) -> None:
+    """Shapes and dtypes of every member as declared, and the chunk's decoded total, before loading."""
+    from kinegraph.motion.io import budget
+
+    pc = headers["points"][0][0] if "points" in headers else 0
+    want = {"timestamps_us": ((fc,), "iu", "int64"), "joints": ((fc, n_joints, 3), "f", "float32"),
+            "joint_conf": ((fc, n_joints), "iub", "uint8"), "valid": ((fc,), "bui", "bool"),
+            "points": ((pc, 3), "f", "float32"), "point_offsets": ((fc + 1,), "iu", "int64"),
+            "colors": ((pc, 3), "ui", "uint8")}
+    total = 0
+    for name, (shape, dtype) in headers.items():
+        wshape, kinds, wdtype = want[name]
+        if dtype.kind not in kinds or dtype.itemsize > _ITEM_MAX:
+            raise ChunkError(422, f"{name} must be {wdtype}, got {dtype}")
+        if shape != wshape:
+            what = {"timestamps_us": " like joints", "point_offsets": " (frames + 1)", "colors": " like points"}.get(name, "")
+            raise ChunkError(422, f"{name} must have shape {wshape}{what}, got {shape}")
+        total += math.prod(shape) * dtype.itemsize
+    # the arrays once loaded, plus one cast copy of each
+    budget.check("chunk", f"a chunk of {fc} frames and {pc} points", 2 * total)
 
 
 def _kind(name: str, a: np.ndarray, kinds: str, want: str) -> None:
@@ -90,13 +147,17 @@ def _kind(name: str, a: np.ndarray, kinds: str, want: str) -> None:
         raise ChunkError(422, f"{name} must be {want}, got {a.dtype}")
 
 
-def parse_chunk(data: bytes, n_joints: int, max_frames: int, max_points: int) -> Chunk:
+def parse_chunk(data: Any, n_joints: int, max_frames: int, max_points: int) -> Chunk:
     """Check and read one chunk for a capture of ``n_joints`` joints.
+
+    Every member's shape and dtype is checked from its ``.npy`` header, and the chunk's total
+    decoded size against what ``max_frames``/``max_points`` allow (and the request's decode
+    budget), before any array is inflated.
 
     Parameters
     ----------
-    data : bytes
-        The chunk's ``.npz`` bytes.
+    data : bytes, path or binary file
+        The chunk's ``.npz`` (bytes, or the file it was streamed to).
     n_joints : int
         J of the capture (the joint count every chunk must have).
     max_frames, max_points : int
@@ -107,6 +168,15 @@ def parse_chunk(data: bytes, n_joints: int, max_frames: int, max_points: int) ->
     Chunk
         Arrays cast to the wire format's dtypes.
     """
+    fh = _source(data)
+    try:
+        return _parse(fh, n_joints, max_frames, max_points)
+    finally:
+        if fh is not data:
+            fh.close()
+
+
+def _parse(data: Any, n_joints: int, max_frames: int, max_points: int) -> Chunk:
     max_member = max(max_frames * n_joints * 3 * 8, max_points * 3 * 8, (max_frames + 1) * 8) + 4096
     headers = _headers(data, max_member)
     missing = [k for k in REQUIRED if k not in headers]
@@ -129,6 +199,7 @@ def parse_chunk(data: bytes, n_joints: int, max_frames: int, max_points: int) ->
             raise ChunkError(422, f"points must have shape (Pc, 3), got {ps}")
         if ps[0] > max_points:
             raise ChunkError(413, f"chunk has {ps[0]} points, more than the limit of {max_points}; split it")
+    _check_declared(headers, fc, n_joints)
     a = _load(data)
     t, j, c = a["timestamps_us"], a["joints"], a["joint_conf"]
     _kind("timestamps_us", t, "iu", "int64")

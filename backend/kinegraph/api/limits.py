@@ -7,6 +7,7 @@ pass it — so nothing, not even a multipart spool file, grows beyond ``max_uplo
 
 from __future__ import annotations
 
+import asyncio
 import json
 
 from fastapi import HTTPException, Request
@@ -19,11 +20,25 @@ class BodyTooLarge(HTTPException):
         super().__init__(413, f"request body is over the limit of {limit} bytes (KINEGRAPH_MAX_UPLOAD_BYTES)")
 
 
-class BodyLimitMiddleware:
-    """413 for request bodies over ``limit`` bytes, declared or streamed."""
+class BodyTimeout(HTTPException):
+    """Raised from ``receive`` when the next piece of a body does not arrive in time (408)."""
 
-    def __init__(self, app, limit: int) -> None:
-        self.app, self.limit = app, limit
+    def __init__(self, timeout: float, seen: int) -> None:
+        super().__init__(408, f"the request body stopped arriving: nothing for {timeout:g} s after {seen} bytes "
+                              f"(KINEGRAPH_BODY_READ_TIMEOUT_S); send the whole body at once",
+                         headers={"Connection": "close"})
+
+
+class BodyLimitMiddleware:
+    """413 for request bodies over ``limit`` bytes, declared or streamed; 408 for bodies that stall.
+
+    ``timeout`` bounds the wait for each next piece of the body: a client that declares 100 MB
+    and sends 10 bytes is answered 408 after ``timeout`` seconds instead of holding a worker
+    and its buffers forever.
+    """
+
+    def __init__(self, app, limit: int, timeout: float | None = None) -> None:
+        self.app, self.limit, self.timeout = app, limit, timeout
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
@@ -36,11 +51,19 @@ class BodyLimitMiddleware:
                     n = -1
                 if n < 0 or n > self.limit:
                     return await self._refuse(send, v.decode(errors="replace"))
-        seen = 0
+        seen, complete = 0, False
 
         async def counted():
-            nonlocal seen
-            msg = await receive()
+            nonlocal seen, complete
+            if self.timeout is None or complete:
+                msg = await receive()  # after the body, receive waits for the disconnect: no timeout
+            else:
+                try:
+                    msg = await asyncio.wait_for(receive(), self.timeout)
+                except asyncio.TimeoutError:
+                    raise BodyTimeout(self.timeout, seen) from None
+            if msg["type"] != "http.request" or not msg.get("more_body", False):
+                complete = True
             if msg["type"] == "http.request":
                 seen += len(msg.get("body", b""))
                 if seen > self.limit:

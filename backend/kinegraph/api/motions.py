@@ -4,19 +4,20 @@ from __future__ import annotations
 
 import io
 import json
+import zipfile
 from typing import Annotated, Literal
+from urllib.parse import urlencode
 
 import numpy as np
 from fastapi import APIRouter, Depends, File, Query, UploadFile
-from fastapi.responses import Response
+from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import func, select
 
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, SettingsDep, get_or_404
 from kinegraph.auth import Editor, Reader
-from kinegraph.motion.io.npz import native_header
 from kinegraph.db.models import Animation, MotionRow
 from kinegraph.db.schemas import MotionList, MotionPublic, MotionUpdate
-from kinegraph.db.store import frame_arrays, load_motion, store_motion
+from kinegraph.db.store import StoredNpz, store_motion
 
 router = APIRouter(prefix="/motions", tags=["motions"])
 
@@ -87,22 +88,143 @@ def delete(_: Editor, row: MotionDep, db: DbDep, blobs: BlobsDep) -> None:
     blobs.delete(key)
 
 
-@router.get("/{motion_id}/frames", responses={200: {"content": {"application/octet-stream": {}, "application/json": {}}}})
-def frames(_: Reader, row: MotionDep, blobs: BlobsDep,
+@router.get("/{motion_id}/frames", responses={200: {"content": {"application/octet-stream": {}, "application/json": {}}},
+                                              413: {}, 422: {}})
+def frames(_: Reader, row: MotionDep, blobs: BlobsDep, settings: SettingsDep,
            start: int = Query(0, ge=0), stop: int | None = Query(None, ge=1, description="exclusive; default: end"),
            format: Literal["npz", "json"] = "npz", points: bool = Query(True, description="include the cloud")) -> Response:
-    """Frames start..stop-1 as an npz (wire-format arrays) or JSON (skeleton; cloud in JSON only if asked)."""
+    """Frames start..stop-1 as an npz (wire-format arrays) or JSON (skeleton; cloud in JSON only if asked).
+
+    One answer holds at most ``max_json_frames`` frames as JSON and ``max_points_per_request``
+    cloud points; a longer range is answered in pages: the answer ends where the limit is
+    reached and names the next page in ``Link: <...>; rel="next"`` and
+    ``X-Kinegraph-Next-Start`` (JSON also in ``next_start``). Answers are streamed from the
+    stored file a block of frames at a time, never built whole in memory.
+    """
     stop = row.frames if stop is None else stop
     if not start < stop <= row.frames:
         raise ApiError(422, f"frame range {start}..{stop} is outside 0..{row.frames}; use start < stop <= {row.frames}")
-    motion = load_motion(blobs, row)
-    arrays = frame_arrays(motion, start, stop, points=points)
+    path = blobs.path(row.blob_key)
+    with StoredNpz(path) as z:
+        cloud = points and "points" in z.members and "point_offsets" in z.members
+        offs = z.whole("point_offsets").astype(np.int64) if cloud else None
+    nxt = None
+    if format == "json" and stop - start > settings.max_json_frames:
+        stop = nxt = start + settings.max_json_frames
+    if offs is not None and int(offs[stop] - offs[start]) > settings.max_points_per_request:
+        last = int(np.searchsorted(offs, offs[start] + settings.max_points_per_request, side="right")) - 1
+        if last <= start:
+            raise ApiError(413, f"frame {start} alone holds {int(offs[start + 1] - offs[start])} cloud points, more than "
+                                f"the {settings.max_points_per_request} one answer holds (KINEGRAPH_MAX_POINTS_PER_REQUEST); "
+                                f"ask with points=false")
+        stop = nxt = last
+    headers = {}
+    if nxt is not None:
+        q = urlencode({"start": nxt, "format": format, "points": str(points).lower()})
+        headers = {"Link": f'</api/v1/motions/{row.id}/frames?{q}>; rel="next"', "X-Kinegraph-Next-Start": str(nxt)}
     if format == "json":
-        body = {"id": row.id, "name": row.name, "fps": row.fps, "start": start, "stop": stop,
-                **{k: v.tolist() for k, v in arrays.items()}}
-        return Response(json.dumps(body, separators=(",", ":")), media_type="application/json")
-    buf = io.BytesIO()
-    header = {**native_header(motion), "name": np.array(row.name, dtype=str)}  # the download is a motion file again
-    np.savez(buf, **arrays, **header)
-    return Response(buf.getvalue(), media_type="application/octet-stream",
-                    headers={"Content-Disposition": f'attachment; filename="{row.id}_{start}_{stop}.npz"'})
+        head = {"id": row.id, "name": row.name, "fps": row.fps, "start": start, "stop": stop, "next_start": nxt}
+        return StreamingResponse(_json_frames(path, head, start, stop, offs), media_type="application/json",
+                                 headers=headers)
+    headers["Content-Disposition"] = f'attachment; filename="{row.id}_{start}_{stop}.npz"'
+    return StreamingResponse(_npz_frames(path, row.name, start, stop, offs), media_type="application/octet-stream",
+                             headers=headers)
+
+
+#: frames (skeleton) and points (cloud) per block of a streamed download
+_FRAME_BLOCK, _POINT_BLOCK = 512, 65_536
+_FRAME_ARRAYS = ("timestamps_us", "joints", "joint_conf", "valid")
+_HEADER_ARRAYS = ("kinegraph_format", "fps", "joint_names", "joint_set", "sensor", "source")
+
+
+def _blocks(z: StoredNpz, name: str, a: int, b: int, step: int):
+    for i in range(a, b, step):
+        yield z.rows(name, i, min(b, i + step))
+
+
+def _member_blocks(z: StoredNpz, name: str, start: int, stop: int, offs: np.ndarray | None):
+    """Blocks of member ``name`` for frames start..stop-1 (cloud members by point, offsets re-based)."""
+    if name == "point_offsets":
+        yield z.rows(name, start, stop + 1) - offs[start]
+    elif name in ("points", "colors"):
+        yield from _blocks(z, name, int(offs[start]), int(offs[stop]), _POINT_BLOCK)
+    else:
+        yield from _blocks(z, name, start, stop, _FRAME_BLOCK)
+
+
+def _frame_members(z: StoredNpz, offs: np.ndarray | None) -> list[str]:
+    names = [k for k in _FRAME_ARRAYS if k in z.members]
+    if offs is not None:
+        names += ["points", "point_offsets"] + (["colors"] if "colors" in z.members else [])
+    return names
+
+
+def _json_frames(path, head: dict, start: int, stop: int, offs: np.ndarray | None):
+    """The JSON answer, one block of frames at a time (the same text ``json.dumps`` of the whole gives)."""
+    with StoredNpz(path) as z:
+        yield json.dumps(head, separators=(",", ":"))[:-1]
+        for name in _frame_members(z, offs):
+            yield f',"{name}":['
+            first = True
+            for block in _member_blocks(z, name, start, stop, offs):
+                if len(block):
+                    yield ("" if first else ",") + json.dumps(block.tolist(), separators=(",", ":"))[1:-1]
+                    first = False
+            yield "]"
+        yield "}"
+
+
+class _Pipe:
+    """A write-only sink the zip writer fills and the generator drains (not seekable: the zip
+    gets data descriptors, which numpy and the editor's npz.js read)."""
+
+    def __init__(self) -> None:
+        self.buf = bytearray()
+
+    def write(self, b) -> int:
+        self.buf += b
+        return len(b)
+
+    def flush(self) -> None:
+        pass
+
+    def take(self) -> bytes:
+        out = bytes(self.buf)
+        self.buf.clear()
+        return out
+
+
+def _npz_frames(path, name: str, start: int, stop: int, offs: np.ndarray | None):
+    """An uncompressed npz of the frames (a motion file again), streamed member by member."""
+    pipe = _Pipe()
+    with StoredNpz(path) as z, zipfile.ZipFile(pipe, "w", zipfile.ZIP_STORED) as zf:
+        for key in _frame_members(z, offs):
+            shape, dtype, *_ = z.members[key]
+            if key == "point_offsets":
+                n = stop - start + 1
+            elif key in ("points", "colors"):
+                n = int(offs[stop] - offs[start])
+            else:
+                n = stop - start
+            out_shape = (n, *shape[1:])
+            hdr = io.BytesIO()
+            np.lib.format.write_array_header_1_0(hdr, {"descr": np.lib.format.dtype_to_descr(dtype),
+                                                       "fortran_order": False, "shape": out_shape})
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.file_size = hdr.tell() + int(np.prod(out_shape, dtype=np.int64)) * dtype.itemsize
+            with zf.open(info, "w") as f:
+                f.write(hdr.getvalue())
+                for block in _member_blocks(z, key, start, stop, offs):
+                    f.write(np.ascontiguousarray(block.astype(dtype, copy=False)).tobytes())
+                    yield pipe.take()
+        for key in _HEADER_ARRAYS + ("name",):
+            if key == "name":
+                arr = np.array(name, dtype=str)
+            elif key in z.members:
+                arr = z.whole(key)
+            else:
+                continue
+            with zf.open(f"{key}.npy", "w") as f:
+                np.lib.format.write_array(f, arr, allow_pickle=False)
+        yield pipe.take()
+    yield pipe.take()

@@ -88,7 +88,9 @@ class CapturePublic(BaseModel):
     joint_set: str
     joints: int
     received: list[int]
-    missing: list[int]
+    # gaps below the highest received number as inclusive [first, last] ranges ([[2, 2], [5, 9]])
+    missing: list[tuple[int, int]]
+    missing_count: int = 0  # chunks in those ranges
     frames: int
     points: int
     motion_id: str | None

@@ -102,6 +102,78 @@ def frame_arrays(motion: Motion, start: int, stop: int, points: bool = True) -> 
     return out
 
 
+class StoredNpz:
+    """Rows of the arrays of a stored ``.npz`` blob, read by slices without loading the file.
+
+    Stored motions are uncompressed zips (``save_npz``, ``db.capture_assembly``), so a member's
+    data sits at a fixed offset in the file: ``rows(name, a, b)`` seeks there and reads only rows
+    ``a..b-1``. A deflated member (a blob from elsewhere) is read forward instead, still in
+    bounded pieces. Use as a context manager.
+    """
+
+    def __init__(self, path: Any) -> None:
+        import zipfile
+
+        self._f = open(path, "rb")
+        self._zip = zipfile.ZipFile(self._f)
+        self.members: dict[str, tuple[tuple[int, ...], np.dtype, int | None, Any]] = {}
+        for info in self._zip.infolist():
+            if not info.filename.endswith(".npy"):
+                continue
+            with self._zip.open(info) as m:
+                version = np.lib.format.read_magic(m)
+                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                shape, fortran, dtype = read(m)
+                header_len = m.tell()
+            if fortran and len(shape) > 1:
+                raise ValueError(f"array {info.filename!r} is stored in Fortran order; stored motions are C order")
+            start = None
+            if info.compress_type == zipfile.ZIP_STORED:
+                self._f.seek(info.header_offset + 26)
+                n, extra = np.frombuffer(self._f.read(4), "<u2")
+                start = info.header_offset + 30 + int(n) + int(extra) + header_len
+            self.members[info.filename[:-4]] = (tuple(shape), dtype, start, info)
+
+    def __enter__(self) -> "StoredNpz":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._zip.close()
+        self._f.close()
+
+    def shape(self, name: str) -> tuple[int, ...]:
+        return self.members[name][0]
+
+    def rows(self, name: str, a: int, b: int) -> np.ndarray:
+        """Rows ``a..b-1`` (along the first axis) of member ``name``."""
+        shape, dtype, start, info = self.members[name]
+        if not shape:
+            return self.whole(name)
+        a, b = max(0, a), min(b, shape[0])
+        row = int(np.prod(shape[1:], dtype=np.int64)) * dtype.itemsize
+        n = max(0, b - a)
+        if start is not None:
+            self._f.seek(start + a * row)
+            buf = self._f.read(n * row)
+        else:
+            with self._zip.open(info) as m:
+                version = np.lib.format.read_magic(m)
+                (np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0)(m)
+                m.seek(m.tell() + a * row)
+                buf = m.read(n * row)
+        if len(buf) != n * row:
+            raise ValueError(f"array {name!r} of the stored motion is truncated")
+        return np.frombuffer(buf, dtype=dtype).reshape((n, *shape[1:]))
+
+    def whole(self, name: str) -> np.ndarray:
+        """A small member in full (strings, fps, offsets)."""
+        with self._zip.open(self.members[name][3]) as m:
+            return np.lib.format.read_array(m, allow_pickle=False)
+
+
 # ---------------------------------------------------------------- graph versions
 def version_prefix(version_id: str) -> str:
     return f"versions/{version_id}"

@@ -20,9 +20,9 @@ def test_upload_in_any_order_then_finish_gives_the_same_motion(client):
         a, b = bounds[seq]
         assert put_chunk(client, cap["id"], seq, chunk_bytes(m, a, b)).status_code == 201
     st = client.get(f"/api/v1/captures/{cap['id']}", headers=auth()).json()
-    assert st["received"] == [0, 2, 3] and st["missing"] == [1] and st["frames"] == 70
+    assert st["received"] == [0, 2, 3] and st["missing"] == [[1, 1]] and st["frames"] == 70
     r = client.post(f"/api/v1/captures/{cap['id']}/finish", json={"last_seq": 3}, headers=auth())
-    assert r.status_code == 409 and r.json()["missing"] == [1]
+    assert r.status_code == 409 and r.json()["missing"] == [[1, 1]]
     assert put_chunk(client, cap["id"], 1, chunk_bytes(m, 30, 60)).status_code == 201
     r = client.post(f"/api/v1/captures/{cap['id']}/finish", json={"last_seq": 3}, headers=auth())
     assert r.status_code == 200, r.text
