@@ -54,6 +54,8 @@ class Settings(BaseSettings):
     max_chunk_frames: int = Field(3_600, gt=0)  # frames per capture chunk (wire-format.md)
     max_chunk_points: int = Field(2_000_000, gt=0)  # cloud points per capture chunk
     capture_finish_inline_bytes: int = Field(32 * 1024 * 1024, ge=0)  # larger captures finish in a job (202)
+    keep_capture_chunks: bool = False  # keep a finished capture's chunk files (default: removed once verified)
+    stream_token_recheck_seconds: float = Field(5.0, gt=0)  # event streams end this soon after their token is revoked
     # Input-size limits (backend/docs/limits.md says why each default was chosen).
     max_chunk_bytes: int = Field(64 * 1024 * 1024, gt=0)  # largest capture chunk body (a full chunk is ~32 MB raw)
     max_chunks_per_capture: int = Field(10_000, gt=0)  # sequence numbers 0..N-1 (2 h of one-second chunks + margin)

@@ -13,9 +13,9 @@ from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 from sqlalchemy import select
 
-from kinegraph.api.deps import ApiError, DbDep, get_or_404
-from kinegraph.auth import Editor, Reader
-from kinegraph.db.models import Job
+from kinegraph.api.deps import ApiError, DbDep, SettingsDep, get_or_404
+from kinegraph.auth import Editor, Reader, bearer_token, hash_token
+from kinegraph.db.models import ApiToken, Job
 from kinegraph.db.schemas import JobPublic
 from kinegraph.jobs.rows import request_cancel
 from kinegraph.jobs.status import TERMINAL
@@ -56,14 +56,29 @@ def cancel(_: Editor, job: JobDep, db: DbDep) -> Job:
     return request_cancel(db, job)
 
 
-async def _events(factory: Any, job_id: str, poll: float, max_seconds: float) -> AsyncIterator[str]:
+async def _events(factory: Any, job_id: str, poll: float, max_seconds: float, token_hash: str = "",
+                  recheck: float = 5.0) -> AsyncIterator[str]:
+    """The event stream of one job; the caller's token (``token_hash``) is checked again every
+    ``recheck`` seconds, and the stream ends with an ``error`` event once it is revoked."""
     def load() -> dict | None:
         with factory() as s:
             job = s.get(Job, job_id)
             return JobPublic.model_validate(job).model_dump(mode="json") if job else None
 
+    def token_valid() -> bool:
+        with factory() as s:
+            row = s.scalar(select(ApiToken).where(ApiToken.token_hash == token_hash))
+            return row is not None and row.revoked_at is None
+
     last, last_sent, t0 = None, time.monotonic(), time.monotonic()
+    last_check = t0
     while time.monotonic() - t0 < max_seconds:
+        if token_hash and time.monotonic() - last_check >= recheck:
+            last_check = time.monotonic()
+            if not await run_in_threadpool(token_valid):
+                yield ("event: error\ndata: {\"detail\": \"the token of this stream was revoked; "
+                       "sign in with a valid token and open the stream again\"}\n\n")
+                return
         data = await run_in_threadpool(load)
         if data is None:
             yield "event: error\ndata: {\"detail\": \"job deleted\"}\n\n"
@@ -80,7 +95,13 @@ async def _events(factory: Any, job_id: str, poll: float, max_seconds: float) ->
 
 
 @router.get("/{job_id}/events", responses={200: {"content": {"text/event-stream": {}}}})
-def events(_: Reader, job: JobDep, request: Request) -> StreamingResponse:
-    """Server-sent events: one ``job`` event per change of the job, until it ends."""
-    return StreamingResponse(_events(request.app.state.session_factory, job.id, 0.25, 3600.0),
+def events(_: Reader, job: JobDep, request: Request, settings: SettingsDep) -> StreamingResponse:
+    """Server-sent events: one ``job`` event per change of the job, until it ends.
+
+    The token is checked again every ``stream_token_recheck_seconds``: once it is revoked the
+    stream sends an ``error`` event and ends.
+    """
+    token_hash = hash_token(bearer_token(request) or "")
+    return StreamingResponse(_events(request.app.state.session_factory, job.id, 0.25, 3600.0, token_hash,
+                                     settings.stream_token_recheck_seconds),
                              media_type="text/event-stream", headers={"Cache-Control": "no-cache"})
