@@ -22,6 +22,7 @@ from kinegraph.api.errors import install_error_handlers
 from kinegraph.api.limits import BodyLimitMiddleware
 from kinegraph.auth import ensure_admin
 from kinegraph.blobs import BlobStore
+from kinegraph.db.chunk_cleanup import sweep_finished_chunks
 from kinegraph.db.session import make_engine, make_session_factory, migrate, session_scope
 from kinegraph.db.store import sweep_orphan_versions
 from kinegraph.docs_ui import install_docs
@@ -135,6 +136,8 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
         app.state.blobs.sweep_temp(["versions", "motions", "captures"])
         with app.state.session_factory() as db:
             sweep_orphan_versions(db, app.state.blobs)
+        # chunk files of captures finished just before a stop (removed after the commit)
+        sweep_finished_chunks(app.state.session_factory, app.state.blobs, keep=settings.keep_capture_chunks)
         ctx = JobContext(settings, app.state.session_factory, app.state.blobs)
         app.state.runner = make_runner(ctx, runner or settings.job_runner)
         if settings.start_runner or runner == "inline":

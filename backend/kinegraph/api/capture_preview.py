@@ -28,6 +28,9 @@ def preview(_: Reader, c: CaptureDep, blobs: BlobsDep, settings: SettingsDep,
     if not c.chunks:
         return {"capture": status, "seq": None, "frame": None}
     last = max(c.chunks, key=lambda ch: ch.seq)
+    if c.status == "finished" and not blobs.exists(last.blob_key):
+        # the chunk files went once the capture was finished: the take is its motion now
+        return {"capture": status, "seq": last.seq, "frame": None, "motion_id": c.motion_id}
     chunk = parse_chunk(blobs.get(last.blob_key), c.n_joints, settings.max_chunk_frames, settings.max_chunk_points)
     f = chunk.n_frames - 1
     cloud: list[list[float]] = []

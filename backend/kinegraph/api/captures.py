@@ -22,6 +22,7 @@ from fastapi.responses import JSONResponse
 from kinegraph.api.chunk_format import parse_chunk
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, not_found
 from kinegraph.auth import CurrentUser, Principal, Reader, Uploader
+from kinegraph.db.chunk_cleanup import remove_chunk_files
 from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, CaptureChunk, Job, new_id
 from kinegraph.db.schemas import CaptureCreate, CaptureFinish, CaptureFinished, CaptureFinishing, CapturePublic
@@ -318,6 +319,7 @@ def _finish_inline(c: Capture, last_seq: int, db: DbDep, blobs: BlobsDep, settin
         db.refresh(c)
         return _answer(c)
     db.commit()
+    remove_chunk_files(blobs, c.id, keep=settings.keep_capture_chunks)  # the motion holds every frame now
     db.refresh(c)
     return _finished(c)
 

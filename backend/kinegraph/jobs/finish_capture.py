@@ -7,7 +7,8 @@ writes the same blob key again — ``os.replace`` leaves one complete blob — a
 the capture's "finished" state and the job's success are committed in one transaction: a
 retry never makes a second motion and nothing half-written is ever referenced. Progress is
 chunks joined / chunks. Bad chunks (timestamps decreasing across chunks, a cloud in only some
-chunks) end the job ``failed`` and put the capture back to "open" with ``finish_error``.
+chunks) end the job ``failed`` and put the capture back to "open" with ``finish_error``. Once
+the capture is finished its chunk files are removed (``db/chunk_cleanup.py``).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any
 from sqlalchemy import update
 
 from kinegraph.api.chunk_format import ChunkError
+from kinegraph.db.chunk_cleanup import remove_chunk_files
 from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, Job, MotionRow, utcnow
 from kinegraph.db.store import motion_key
@@ -93,4 +95,5 @@ def finish_capture(run: Any, job_id: str) -> str:
         row.status, row.stage, row.fraction = JobStatus.succeeded.value, "done", 1.0
         row.finished_at, row.worker, row.lease_until, row.error = utcnow(), None, None, None
         s.commit()
+    remove_chunk_files(ctx.blobs, capture_id, keep=ctx.settings.keep_capture_chunks)  # the motion has them all
     return mid

@@ -287,10 +287,17 @@ def test_joining_holds_one_chunk_at_a_time_not_the_whole_cloud(tmp_path):
         np.testing.assert_array_equal(getattr(got, k), joined[k])
 
 
-def test_finish_does_not_change_the_stored_chunks(client):
-    m = swing(50, cloud=True, seed=8)
-    cid, last = _upload(client, m)
-    app = client.app
-    before = {k: app.state.blobs.get(k) for k in app.state.blobs.list(f"captures/{cid}")}
-    client.post(f"/api/v1/captures/{cid}/finish", json={"last_seq": last}, headers=auth())
-    assert {k: app.state.blobs.get(k) for k in app.state.blobs.list(f"captures/{cid}")} == before
+def test_finish_does_not_change_the_stored_chunks(tmp_path, db_url):
+    """With ``keep_capture_chunks`` the chunk files outlive finishing, byte for byte (without it they
+    are removed: test_capture_chunk_cleanup.py)."""
+    from kinegraph.app import create_app
+
+    with TestClient(create_app(make_settings(tmp_path, db_url, keep_capture_chunks=True), runner="inline")) as client:
+        m = swing(50, cloud=True, seed=8)
+        cid, last = _upload(client, m)
+        app = client.app
+        before = {k: app.state.blobs.get(k) for k in app.state.blobs.list(f"captures/{cid}")}
+        assert len(before) == last + 1
+        r = client.post(f"/api/v1/captures/{cid}/finish", json={"last_seq": last}, headers=auth())
+        assert r.status_code == 200, r.text
+        assert {k: app.state.blobs.get(k) for k in app.state.blobs.list(f"captures/{cid}")} == before
