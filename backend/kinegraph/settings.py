@@ -59,8 +59,7 @@ class Settings(BaseSettings):
     # Input-size limits (backend/docs/limits.md says why each default was chosen).
     max_chunk_bytes: int = Field(64 * 1024 * 1024, gt=0)  # largest capture chunk body (a full chunk is ~32 MB raw)
     max_chunks_per_capture: int = Field(10_000, gt=0)  # sequence numbers 0..N-1 (2 h of one-second chunks + margin)
-    max_decode_bytes: int = Field(1024 * 1024 * 1024, gt=0)  # memory one request may decode a file into
-    max_depth_frame_pixels: int = Field(4096 * 4096, gt=0)  # pixels of one PNG depth frame
+    max_decode_bytes: int = Field(768 * 1024 * 1024, gt=0)  # memory one request may decode a file into
     max_json_frames: int = Field(3_600, gt=0)  # frames per JSON frame download (more: pages, Link rel=next)
     max_points_per_request: int = Field(2_000_000, gt=0)  # cloud points per frame download (npz or JSON)
     body_read_timeout_s: float = Field(30.0, gt=0)  # longest wait for the next piece of a request body (408)

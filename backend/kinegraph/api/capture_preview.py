@@ -7,14 +7,15 @@ evenly thinned sample of its cloud, small enough to poll twice a second.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Query
 
 from kinegraph.api.captures import CaptureDep, public
-from kinegraph.api.chunk_format import parse_chunk
 from kinegraph.api.deps import BlobsDep, SettingsDep
+from kinegraph.db.store import StoredNpz
 from kinegraph.auth import Reader
 
 router = APIRouter(prefix="/captures", tags=["captures"])
@@ -28,18 +29,32 @@ def preview(_: Reader, c: CaptureDep, blobs: BlobsDep, settings: SettingsDep,
     if not c.chunks:
         return {"capture": status, "seq": None, "frame": None}
     last = max(c.chunks, key=lambda ch: ch.seq)
-    if c.status == "finished" and not blobs.exists(last.blob_key):
-        # the chunk files went once the capture was finished: the take is its motion now
-        return {"capture": status, "seq": last.seq, "frame": None, "motion_id": c.motion_id}
-    chunk = parse_chunk(blobs.get(last.blob_key), c.n_joints, settings.max_chunk_frames, settings.max_chunk_points)
-    f = chunk.n_frames - 1
-    cloud: list[list[float]] = []
-    if chunk.points is not None and chunk.point_offsets is not None and points > 0:
-        a, b = int(chunk.point_offsets[f]), int(chunk.point_offsets[f + 1])
-        idx = np.linspace(a, b - 1, num=min(points, b - a), dtype=np.int64) if b > a else np.zeros(0, np.int64)
-        cloud = np.round(chunk.points[idx].astype(np.float64), 4).tolist()
-    return {
-        "capture": status, "seq": last.seq, "frame": status["frames"] - 1,
-        "joint_set": c.joint_set, "valid": bool(chunk.valid[f]),
-        "joints": np.round(chunk.joints[f].astype(np.float64), 4).tolist(), "points": cloud,
-    }
+    frame = _last_frame(blobs, last.blob_key, points)
+    return {"capture": status, "seq": last.seq, "frame": status["frames"] - 1, "joint_set": c.joint_set, **frame}
+
+
+@lru_cache(maxsize=64)
+def _cached_frame(path: str, size: int, points: int) -> tuple[bool, list, list]:
+    """(valid, joints, points) of a stored chunk's last frame, read by slices (the chunk was
+    checked when stored): a poll reads a few kB, never the whole chunk, and a repeated poll of the
+    same chunk reads nothing."""
+    with StoredNpz(path) as z:
+        f = z.shape("joints")[0] - 1
+        joints = z.rows("joints", f, f + 1)[0]
+        if "valid" in z.members:
+            valid = bool(z.rows("valid", f, f + 1)[0])
+        else:
+            valid = bool((z.rows("joint_conf", f, f + 1) > 0).any())
+        cloud: list[list[float]] = []
+        if points > 0 and "points" in z.members and "point_offsets" in z.members:
+            a, b = (int(v) for v in z.rows("point_offsets", f, f + 2))
+            if b > a:
+                idx = np.linspace(0, b - a - 1, num=min(points, b - a), dtype=np.int64)
+                cloud = np.round(z.rows("points", a, b)[idx].astype(np.float64), 4).tolist()
+    return valid, np.round(joints.astype(np.float64), 4).tolist(), cloud
+
+
+def _last_frame(blobs, key: str, points: int) -> dict[str, Any]:
+    path = blobs.path(key)
+    valid, joints, cloud = _cached_frame(str(path), path.stat().st_size, points)
+    return {"valid": valid, "joints": joints, "points": cloud}

@@ -12,12 +12,14 @@ import numpy as np
 from fastapi import APIRouter, Depends, File, Query, UploadFile
 from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import func, select
+from starlette.concurrency import run_in_threadpool
 
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, SettingsDep, get_or_404
 from kinegraph.auth import Editor, Reader
 from kinegraph.db.models import Animation, MotionRow
 from kinegraph.db.schemas import MotionList, MotionPublic, MotionUpdate
 from kinegraph.db.store import StoredNpz, store_motion
+from kinegraph.motion.io.budget import decode_budget
 
 router = APIRouter(prefix="/motions", tags=["motions"])
 
@@ -34,21 +36,35 @@ async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
                  file: UploadFile = File(description="a motion file: .npz, Kinder-Gator/MSRC-12 CSV, BVH ..."),
                  name: str | None = Query(None, min_length=1, max_length=200,
                                           description="name for a single-clip file")) -> list[MotionRow]:
-    """Upload a motion file (format auto-detected); a multi-clip file gives several motions."""
-    from kinegraph.motion.io import load_motions_bytes
+    """Upload a motion file (format auto-detected); a multi-clip file gives several motions.
 
+    Reading is bounded by ``max_decode_bytes`` (413 when the file would decode to more); a file
+    with no usable frame (no tracked skeleton and no cloud) is refused (422).
+    """
     data = await file.read(settings.max_upload_bytes + 1)
     if len(data) > settings.max_upload_bytes:
         raise ApiError(413, f"file is over the limit of {settings.max_upload_bytes} bytes")
     if not data:
         raise ApiError(422, "the uploaded file is empty")
-    motions = load_motions_bytes(data, file.filename or "upload")
+    # Reading a file is CPU work bounded by the decode budget: off the event loop, so /healthz and
+    # other requests are answered meanwhile.
+    return await run_in_threadpool(_read_and_store, db, blobs, settings, data, file.filename or "upload", name)
+
+
+def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str | None) -> list[MotionRow]:
+    from kinegraph.motion.io import load_motions_bytes
+
+    with decode_budget(settings.max_decode_bytes):
+        motions = load_motions_bytes(data, filename)
     if not motions:
-        raise ApiError(422, f"{file.filename}: no motion found in the file")
+        raise ApiError(422, f"{filename}: no motion found in the file")
     if name and len(motions) == 1:
         motions = [motions[0].replace(name=name)]
     for m in motions:
         m.validate()
+        if not m.valid.any() and (m.points is None or len(m.points) == 0):
+            raise ApiError(422, f"{filename}: no usable frame: none of the {m.n_frames} frames of {m.name!r} has a "
+                                f"tracked skeleton, and there is no cloud; nothing was stored")
     rows = [store_motion(db, blobs, m) for m in motions]
     db.commit()
     return rows

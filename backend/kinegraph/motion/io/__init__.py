@@ -1,7 +1,8 @@
 """Motion readers and the native writer: the only file-system code of the pure core.
 
 Formats are recognised by content (``detect_format``); the extension is only a hint.
-Every reader returns a list of motions (UTKinect cuts one take into one motion per action);
+Every reader returns a list of motions (UTKinect cuts one take into one motion per action; NTU
+and Azure Kinect give one per chosen body, option ``body``);
 bad input raises ``ReaderError`` (a ``ValueError``) naming the file, the line or frame and what
 is wrong.  Untracked frames are invalid, never poses at the origin; ``timestamps_us`` start
 at 0 and keep the capture's jitter; ``fps`` is the nominal rate.
@@ -14,6 +15,9 @@ msrc12             ``msrc12``       MSRC-12 text, Kinect v1, 30 fps
 msr_action3d       ``msr_action3d`` MSR Action3D ``*_skeleton3D.txt``, Kinect v1, 15 fps
 utkinect           ``utkinect``     UTKinect ``joints_*.txt`` + ``actionLabel.txt`` (beside, or both in a zip)
 bvh                ``bvh``          BVH mocap, file's own joints (``joint_set="bvh"``)
+kinect_v2_csv      ``kinect_v2``    Kinect v2 CSV dump, 25 joints with tracking state
+ntu                ``ntu``          NTU RGB+D ``.skeleton``, Kinect v2, one motion per chosen body
+azure_kinect       ``azure_kinect`` Azure Kinect body tracking JSON, 32 joints, per chosen body
 npz                ``npz``          native: every field of ``Motion``
 depth_sequence     ``depth_sequence`` folder (or zip) of 16-bit PNG depth frames
 =================  ==========================================================================
@@ -22,12 +26,14 @@ depth_sequence     ``depth_sequence`` folder (or zip) of 16-bit PNG depth frames
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 import zipfile
 from io import BytesIO
 from pathlib import Path, PurePath
 from typing import Any
 
+from kinegraph.motion.io import budget
 from kinegraph.motion.io.detect import FORMATS, detect_bytes, detect_format, known_formats
 from kinegraph.motion.io.errors import ReaderError
 from kinegraph.motion.io.npz import load_npz, save_npz
@@ -44,6 +50,9 @@ _TEXT_READERS = {
     "msr_action3d": "kinegraph.motion.io.msr_action3d",
     "utkinect": "kinegraph.motion.io.utkinect",
     "bvh": "kinegraph.motion.io.bvh",
+    "kinect_v2_csv": "kinegraph.motion.io.kinect_v2",
+    "ntu": "kinegraph.motion.io.ntu",
+    "azure_kinect": "kinegraph.motion.io.azure_kinect",
 }
 
 
@@ -62,7 +71,8 @@ def load_motions(path: str | os.PathLike, *, format: str | None = None, name: st
         Options of the format's reader: ``fps`` (msr_action3d), ``labels``/``sequence``/
         ``index_hz`` (utkinect; ``labels`` is a path or the text of ``actionLabel.txt``, by
         default the ``actionLabel.txt`` beside the file, ``False`` for the whole take),
-        ``unit_scale``/``up`` (bvh), ``fps`` (npz chunks without one), and those of
+        ``unit_scale``/``up`` (bvh), ``unit_scale``/``time_unit`` (kinect_v2_csv), ``body``
+        (ntu, azure_kinect), ``fps`` (npz chunks without one), and those of
         ``depth_sequence.load_depth_sequence``.
 
     Returns
@@ -144,6 +154,7 @@ def _read(data: bytes, source: str, fmt: str, name: str | None, opts: dict[str, 
         raise TypeError(f"format {fmt!r} has no option {', '.join(unknown)}; its options: {', '.join(accepted) or 'none'}")
     if fmt == "npz":
         return [load_npz(data, source=source, name=name, **opts)]
+    budget.check(source, f"{len(data):,} bytes of {fmt} text", TEXT_BYTES_FACTOR * len(data))
     return read(data, source=source, name=name, **opts)
 
 
@@ -163,7 +174,11 @@ def _utk_labels(path: Path | None, opts: dict[str, Any]) -> dict[str, Any]:
 
 
 _ZIP_MAGIC = b"PK\x03\x04"
-_MAX_EXPANSION = 20  # a zip of depth PNGs unpacks to at most this many times its packed size
+_MAX_EXPANSION = 20  # a zip (depth PNGs, a UTKinect take) unpacks to at most this many times its packed size
+_SMALL_ZIP = 16 * 1024 * 1024  # ... unless it unpacks to at most this much in all
+#: Memory of parsing text per byte of it: the bytes, the decoded text, its lines and the float64
+#: table (a number of about ten characters becomes eight bytes), measured at about 3.5.
+TEXT_BYTES_FACTOR = 4
 _MAX_TAKE_BYTES = 256 * 1024 * 1024  # a joints text file larger than this is not a UTKinect take
 
 
@@ -185,7 +200,18 @@ def _labelled_take(data: bytes, source: str) -> tuple[bytes, str, bytes] | None:
         for info in (labels[0], takes[0]):
             if info.file_size > _MAX_TAKE_BYTES:
                 raise ReaderError(source, f"member {info.filename!r} is {info.file_size} bytes, too large for a UTKinect take")
+        _check_expansion(files, source, "UTKinect joint texts")
+        budget.check(source, f"the UTKinect take {takes[0].filename!r} ({takes[0].file_size:,} bytes of text)",
+                     TEXT_BYTES_FACTOR * (takes[0].file_size + labels[0].file_size))
         return zf.read(takes[0]), PurePath(takes[0].filename).name, zf.read(labels[0])
+
+
+def _check_expansion(members: list[zipfile.ZipInfo], source: str, what: str) -> None:
+    """Refuse a zip whose entries declare far more bytes than it packs (read from the directory)."""
+    packed, unpacked = sum(i.compress_size for i in members), sum(i.file_size for i in members)
+    if unpacked > max(_MAX_EXPANSION * packed, _SMALL_ZIP):
+        raise budget.BudgetError(source, f"the archive would expand from {packed:,} to {unpacked:,} bytes; {what} do not "
+                                         f"compress like that, {_MAX_EXPANSION}:1 at most (a damaged or hostile zip?)")
 
 
 def _read_labelled_take(take: tuple[bytes, str, bytes], source: str, name: str | None, opts: dict[str, Any]) -> list[Motion]:
@@ -215,8 +241,9 @@ def _depth_zip(fh: Any, source: str, name: str | None, opts: dict[str, Any]) -> 
         _unzip_pngs(fh, source, Path(tmp))
         try:
             motions = _depth(Path(tmp), name, opts)
-        except ValueError as exc:  # name the upload, not the temporary folder
-            raise ReaderError(source, str(exc).replace(f"{tmp}/", "").replace(f"{tmp}: ", "").replace(tmp, "")) from None
+        except ValueError as exc:  # name the upload, not the temporary folder (keeping a BudgetError's 413)
+            cls = type(exc) if isinstance(exc, ReaderError) else ReaderError
+            raise cls(source, str(exc).replace(f"{tmp}/", "").replace(f"{tmp}: ", "").replace(tmp, "")) from None
     fixed = []
     for m in motions:  # names and sources taken from the temporary folder become the upload's
         changes: dict[str, Any] = {}
@@ -236,18 +263,24 @@ def _unzip_pngs(fh: Any, source: str, dest: Path) -> None:
         raise ReaderError(source, "a damaged or truncated zip archive") from None
     with zf:
         members = [i for i in zf.infolist() if not i.is_dir()]
-        packed, unpacked = sum(i.compress_size for i in members), sum(i.file_size for i in members)
-        if unpacked > max(_MAX_EXPANSION * packed, 64 * 1024 * 1024):  # PNGs are compressed already: ~1:1 in a zip
-            raise ReaderError(source, f"the archive would expand from {packed} to {unpacked} bytes; depth PNGs do not compress "
-                                      f"like that (a damaged or hostile zip?)")
+        _check_expansion(members, source, "depth PNGs")
+        heads = []
         for info in members:
             base = PurePath(info.filename).name
             if not base.lower().endswith((".png", ".txt")):
                 raise ReaderError(source, f"member {info.filename!r} is neither a PNG depth frame nor a skeleton .txt")
             if info.file_size > 64 * 1024 * 1024:
                 raise ReaderError(source, f"member {info.filename!r} is {info.file_size} bytes, too large for a depth frame")
-            with zf.open(info) as src, open(dest / base, "wb") as out:
-                out.write(src.read())
+            if base.lower().endswith(".png"):
+                with zf.open(info) as src:
+                    heads.append((info.filename, src.read(33)))
+        # every frame's size from its IHDR, against the budget, before any pixel is inflated
+        from kinegraph.motion.io.depth_sequence import check_png_heads
+
+        check_png_heads(heads, source)
+        for info in members:
+            with zf.open(info) as src, open(dest / PurePath(info.filename).name, "wb") as out:
+                shutil.copyfileobj(src, out, 1024 * 1024)
 
 
 def _stem(filename: str) -> str:

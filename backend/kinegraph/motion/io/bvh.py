@@ -39,12 +39,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kinegraph.motion.io import budget
 from kinegraph.motion.io.errors import ReaderError
 from kinegraph.motion.io.text import decode_text, is_number, nominal_fps, stem
 from kinegraph.motion.io import units
 from kinegraph.motion.joints import KINECT_V1_NAMES, describe_match, get_joint_set
 from kinegraph.motion.types import MAX_FRAMES, MAX_JOINTS, Motion
 
+#: Decoding memory per joint and frame: FK's positions (24 B) and rotations (72 B), float64, twice
+#: (temporaries), and the motion's float32 joints and confidences (13 B) -> the decode budget.
+BYTES_PER_JOINT_FRAME = 208
 #: Fewest Kinect v1 joints a BVH skeleton must map to.
 MIN_V1_JOINTS = 10
 
@@ -262,6 +266,9 @@ def read(
     frame_time = tk.number("the frame time")
     if not 0 < frame_time <= 1:
         raise ReaderError(source, f"frame time {frame_time} s must be in (0, 1]", line=line)
+    # the memory of channels x frames and of forward kinematics (positions and rotations of every
+    # joint, float64, and their temporaries), known from the header before any frame is parsed
+    budget.check(source, f"{n} frames of {len(joints)} joints and {nchan} channels", n * (8 * nchan + BYTES_PER_JOINT_FRAME * len(joints)))
     first_data = line  # data lines follow the Frame Time line
     rows = [(i + 1, ln) for i, ln in enumerate(lines[first_data:], start=first_data) if ln.strip()]
     if len(rows) < n:

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from kinegraph.motion.camera import DepthCamera
+from kinegraph.motion.io import budget
 from kinegraph.motion.io.errors import ReaderError
 from kinegraph.motion.types import Motion
 
@@ -41,6 +42,44 @@ from kinegraph.motion.types import Motion
 _MODES_16 = ("I;16", "I;16B", "I;16L", "I;16N")
 #: Most frames accepted in one folder (10 minutes at 30 fps).
 MAX_DEPTH_FRAMES = 18_000
+#: Most pixels of one depth frame (4096 x 4096; depth cameras give at most about 1024 x 1024).
+MAX_FRAME_PIXELS = 4096 * 4096
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+#: channels per PNG colour type (greyscale, RGB, palette, greyscale + alpha, RGBA)
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}
+
+
+def png_size(head: bytes, source: str) -> tuple[int, int]:
+    """(width, height) from the first 33 bytes of a PNG (signature and IHDR), before decoding it.
+
+    Raises ``ReaderError`` for a file that is no PNG and ``BudgetError`` (413) for a frame of
+    more than ``MAX_FRAME_PIXELS`` pixels.
+    """
+    if len(head) < 33 or not head.startswith(_PNG_SIGNATURE) or head[12:16] != b"IHDR":
+        raise ReaderError(source, "not a PNG image (no PNG signature and IHDR header); a depth frame is a 16-bit PNG")
+    w, h = int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    depth, colour = head[24], head[25]
+    if colour not in _PNG_CHANNELS or depth not in (1, 2, 4, 8, 16):
+        raise ReaderError(source, f"a PNG with a damaged header (bit depth {depth}, colour type {colour})")
+    if w * h > MAX_FRAME_PIXELS:
+        raise budget.BudgetError(source, f"is {w}x{h} pixels, more than the {MAX_FRAME_PIXELS:,} pixels a depth frame "
+                                         f"may have (depth cameras give at most about 1024x1024)")
+    return w, h
+
+
+def depth_bytes(frames: int, w: int, h: int) -> int:
+    """Memory ``load_depth_sequence`` takes for ``frames`` frames of ``w`` x ``h`` pixels: the uint16
+    frames and their masks held at once, one frame being decoded (Pillow's image and its array, up
+    to 4 bytes a pixel each) and the distance maps of up to 30 sampled frames (float64)."""
+    return frames * w * h * 3 + 2 * w * h * 4 + min(frames, 30) * w * h * 8
+
+
+def check_png_heads(heads: list[tuple[str, bytes]], source: str) -> None:
+    """Refuse a sequence whose frames (name, first 33 bytes) would decode past the budget."""
+    sizes = [png_size(head, f"{source}: {name}" if name != source else source) for name, head in heads]
+    if sizes:
+        w, h = max(sizes, key=lambda s: s[0] * s[1])
+        budget.check(source, f"{len(sizes)} PNG depth frames of {w}x{h} pixels", depth_bytes(len(sizes), w, h))
 
 
 @dataclass(frozen=True)
@@ -92,6 +131,8 @@ def read_depth_png(path: str | os.PathLike) -> np.ndarray:
 
     p = Path(path)
     try:
+        with open(p, "rb") as fh:
+            png_size(fh.read(33), str(p))
         with Image.open(p) as im:
             if im.format != "PNG":
                 raise ReaderError(str(p), f"is a {im.format} image, expected a 16-bit greyscale PNG depth frame")
@@ -101,6 +142,8 @@ def read_depth_png(path: str | os.PathLike) -> np.ndarray:
             a = np.array(im)
     except ReaderError:
         raise
+    except Image.DecompressionBombError as exc:
+        raise budget.BudgetError(str(p), f"refused by the image decoder as a decompression bomb ({exc})") from None
     except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
         raise ReaderError(str(p), f"not a readable PNG ({exc}); the file is damaged or of another kind") from None
     if a.ndim != 2:
@@ -385,6 +428,11 @@ def load_depth_sequence(
     """
     fit = fit or DepthFitParams()
     root, pngs = _png_files(Path(folder))
+    heads = []
+    for p in pngs:
+        with open(p, "rb") as fh:
+            heads.append((p.name, fh.read(33)))
+    check_png_heads(heads, str(root))
     first = read_depth_png(pngs[0])
     h, w = first.shape
     frames = np.empty((len(pngs), h, w), dtype=np.uint16)

@@ -22,6 +22,8 @@ from kinegraph.motion.io.text import check_frames, check_timestamps, decode_text
 from kinegraph.motion.joints import KINECT_V1_NAMES
 from kinegraph.motion.types import Motion
 
+#: Most header columns accepted (the layout has 63; room for a few added by other exporters).
+MAX_COLUMNS = 1024
 #: Nominal rate of the Kinect v1 skeleton stream (Hz), used when timestamps cannot tell.
 KINECT_V1_FPS = 30.0
 
@@ -48,6 +50,9 @@ def read(data: bytes, *, source: str, name: str | None = None) -> list[Motion]:
         cols = cols[:-1]
     if not cols or cols[0] != "Timestamp":
         raise ReaderError(source, f"expected a header starting 'Timestamp,HipCenterX,...', got {header[:60]!r}", line=header_no)
+    if len(cols) > MAX_COLUMNS:
+        raise ReaderError(source, f"the header has {len(cols):,} columns; a Kinder-Gator file has {len(KINECT_V1_NAMES) * 3 + 3} "
+                                  f"(Timestamp, X Y Z of 20 joints, User-ID, Action), at most {MAX_COLUMNS} accepted", line=header_no)
     index = {c: i for i, c in enumerate(cols)}
     try:
         coord_cols = [index[f"{j}{a}"] for j in KINECT_V1_NAMES for a in "XYZ"]

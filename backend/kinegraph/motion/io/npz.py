@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import zipfile
 from typing import IO, Any
 
 import numpy as np
 
+from kinegraph.motion.io import budget
 from kinegraph.motion.io.errors import ReaderError
 from kinegraph.motion.io.text import stem
 from kinegraph.motion.types import MAX_FRAMES, MAX_JOINTS, Motion
@@ -134,12 +136,14 @@ def _load(fh: Any, src: str, name: str | None, fps: float | None) -> Motion:
     fh.seek(0)
     try:
         with np.load(fh, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
+            # arrays of no Motion field are named in meta, never inflated
+            data = {k: z[k] for k in z.files if k in _KNOWN}
+            extra = sorted(k for k in z.files if k not in _KNOWN)
     except ValueError as exc:
         raise ReaderError(src, f"cannot load the arrays ({exc}); object arrays are refused — store strings and numbers only") from None
     except (OSError, zipfile.BadZipFile, EOFError) as exc:
         raise ReaderError(src, f"not a readable .npz archive ({exc}); the file may be truncated") from None
-    if "depth_mm" in data and "joints" not in data:
+    if "depth_mm" in extra and "joints" not in data:
         raise ReaderError(src, "a recorded depth sequence (depth_mm), not a motion: replay it with `kinegraph-capture replay`, "
                                "which segments the person and needs a skeleton stream or tracker")
     for key in ("timestamps_us", "joints", "joint_conf"):
@@ -187,9 +191,8 @@ def _load(fh: Any, src: str, name: str | None, fps: float | None) -> Motion:
     meta = _json(data, "meta", src) or {}
     if not isinstance(meta, dict):
         raise ReaderError(src, "'meta' must hold a JSON object")
-    unknown = sorted(set(data) - _KNOWN)
-    if unknown:
-        meta = {**meta, "npz_extra_arrays": unknown}
+    if extra:
+        meta = {**meta, "npz_extra_arrays": extra}
     intrinsics = _json(data, "intrinsics", src)
     stored_source = _string(data, "source", src, None)
     try:
@@ -221,6 +224,7 @@ def _check_sizes(fh: Any, src: str) -> None:
     if not head.startswith(b"PK"):
         raise ReaderError(src, "not an .npz archive (no zip signature)")
     fh.seek(0)
+    total = 0
     try:
         zf = zipfile.ZipFile(fh)
         members = zf.infolist()
@@ -230,21 +234,31 @@ def _check_sizes(fh: Any, src: str) -> None:
             with zf.open(info) as m:
                 version = np.lib.format.read_magic(m)
                 if version == (1, 0):
-                    shape, _, _ = np.lib.format.read_array_header_1_0(m)
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(m)
                 else:
-                    shape, _, _ = np.lib.format.read_array_header_2_0(m)
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(m)
             key = info.filename[:-4]
+            if key in _KNOWN:  # loaded (others are only named): its bytes, and a cast copy when not native
+                nbytes = math.prod(int(d) for d in shape) * dtype.itemsize
+                total += nbytes * (1 if dtype == _NATIVE.get(key, dtype) else 2)
             limit = {"joints": MAX_FRAMES * MAX_JOINTS * 3, "joint_conf": MAX_FRAMES * MAX_JOINTS,
                      "points": MAX_POINTS * 3, "colors": MAX_POINTS * 3}.get(key, MAX_POINTS + 1)
-            size = int(np.prod(shape, dtype=np.int64)) if shape else 1
+            size = math.prod(int(d) for d in shape)
             if size > limit:
                 raise ReaderError(src, f"array {key!r} of shape {shape} is larger than any motion accepted")
+        budget.check(src, f"the arrays of this .npz ({len(members)} members)", total)
     except zipfile.BadZipFile as exc:
         raise ReaderError(src, f"not a readable .npz archive ({exc}); the file may be truncated") from None
     except ValueError as exc:
         if isinstance(exc, ReaderError):
             raise
         raise ReaderError(src, f"damaged .npy header ({exc})") from None
+
+
+#: The dtype each array is kept in (others are cast, which takes a copy).
+_NATIVE = {"timestamps_us": np.dtype(np.int64), "joints": np.dtype(np.float32), "joint_conf": np.dtype(np.uint8),
+           "valid": np.dtype(bool), "points": np.dtype(np.float32), "point_offsets": np.dtype(np.int64),
+           "colors": np.dtype(np.uint8)}
 
 
 def _cast(a: np.ndarray, dtype: Any, key: str, src: str, kinds: str) -> np.ndarray:
