@@ -29,6 +29,9 @@ def preview(_: Reader, c: CaptureDep, blobs: BlobsDep, settings: SettingsDep,
     if not c.chunks:
         return {"capture": status, "seq": None, "frame": None}
     last = max(c.chunks, key=lambda ch: ch.seq)
+    if c.status == "finished" and not blobs.exists(last.blob_key):
+        # the chunk files went once the capture was finished: the take is its motion now
+        return {"capture": status, "seq": last.seq, "frame": None, "motion_id": c.motion_id}
     frame = _last_frame(blobs, last.blob_key, points)
     return {"capture": status, "seq": last.seq, "frame": status["frames"] - 1, "joint_set": c.joint_set, **frame}
 
