@@ -114,7 +114,23 @@ KINECT_V2 = JointSet.from_aliases(
     {"HipCenter": ("SpineBase",), "Spine": ("SpineMid",), "ShoulderCenter": ("SpineShoulder",)},
 )
 
-JOINT_SETS: dict[str, JointSet] = {s.name: s for s in (KINECT_V1, NITE, KINECT_V2)}
+#: Azure Kinect Body Tracking SDK (k4abt) joints, in its K4ABT_JOINT_* order.
+AZURE_KINECT_NAMES = (
+    "Pelvis", "SpineNavel", "SpineChest", "Neck",
+    "ClavicleLeft", "ShoulderLeft", "ElbowLeft", "WristLeft", "HandLeft", "HandTipLeft", "ThumbLeft",
+    "ClavicleRight", "ShoulderRight", "ElbowRight", "WristRight", "HandRight", "HandTipRight", "ThumbRight",
+    "HipLeft", "KneeLeft", "AnkleLeft", "FootLeft", "HipRight", "KneeRight", "AnkleRight", "FootRight",
+    "Head", "Nose", "EyeLeft", "EarLeft", "EyeRight", "EarRight",
+)
+# k4abt's NECK sits at the base of the neck between the shoulders, where Kinect v1 puts
+# ShoulderCenter; SPINE_NAVEL is the mid-spine (Kinect v1 Spine).
+AZURE_KINECT = JointSet.from_aliases(
+    "azure_kinect",
+    AZURE_KINECT_NAMES,
+    {"HipCenter": ("Pelvis",), "Spine": ("SpineNavel",), "ShoulderCenter": ("Neck",)},
+)
+
+JOINT_SETS: dict[str, JointSet] = {s.name: s for s in (KINECT_V1, NITE, KINECT_V2, AZURE_KINECT)}
 
 
 def get_joint_set(name: str, names: tuple[str, ...] | None = None) -> JointSet:

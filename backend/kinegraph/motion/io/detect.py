@@ -16,13 +16,16 @@ FORMATS: dict[str, str] = {
     "msrc12": "MSRC-12 text, 81 columns per line (t x0 y0 z0 w0 ...)",
     "msr_action3d": "MSR Action3D *_skeleton3D.txt, 20 lines of 'x y z conf' per frame",
     "utkinect": "UTKinect-Action3D joints_*.txt, 61 columns per line (frameIdx x0 y0 z0 ...)",
+    "kinect_v2_csv": "Kinect v2 CSV, 101 fields per line (timestamp, then x,y,z,state for 25 joints)",
+    "ntu": "NTU RGB+D .skeleton (frame count, then bodies of 25 Kinect v2 joints per frame)",
+    "azure_kinect": "Azure Kinect body tracking JSON (frames of bodies with 32 joint_positions)",
     "bvh": "BVH motion capture (HIERARCHY ... MOTION)",
     "npz": "kinegraph native .npz (see kinegraph.motion.io.npz)",
     "depth_sequence": "a folder (or zip) of 16-bit PNG depth frames, optionally with its *_skeleton3D.txt",
 }
 
 #: What a file name suggests; used only to explain a refusal (the content decides).
-EXTENSION_HINTS = {".bvh": "bvh", ".npz": "npz", ".csv": "kindergator"}
+EXTENSION_HINTS = {".bvh": "bvh", ".npz": "npz", ".csv": "kindergator", ".skeleton": "ntu", ".json": "azure_kinect"}
 
 #: Bytes read to sniff a file's kind.
 SNIFF_BYTES = 64 * 1024
@@ -89,10 +92,16 @@ def detect_head(head: bytes, source: str) -> str:
         if not looks_textual(head):
             raise ReaderError(source, f"binary data (not UTF-8 text), not a motion file; known formats: {known_formats()}")
         text = head.decode("latin-1")
-    from kinegraph.motion.io import bvh, kindergator, msr_action3d, msrc12, utkinect
+    from kinegraph.motion.io import azure_kinect, bvh, kinect_v2, kindergator, msr_action3d, msrc12, ntu, utkinect
 
     if bvh.looks_like(text):
         return "bvh"
+    if azure_kinect.looks_like(text):
+        return "azure_kinect"
+    if kinect_v2.looks_like(text):
+        return "kinect_v2_csv"
+    if ntu.looks_like(text):
+        return "ntu"
     if kindergator.looks_like(text):
         return "kindergator"
     if msrc12.looks_like(text):
