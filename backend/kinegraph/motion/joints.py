@@ -180,7 +180,7 @@ BVH_ALIASES: dict[str, tuple[str, ...]] = {
 
 #: Exporter vocabularies per Kinect v1 joint, as *canonical* names (see ``canonical_name``: no
 #: namespace or rig prefix, lower case, no separators, side as a ``left``/``right`` prefix), most
-#: specific first.  Consulted for the joints ``BVH_ALIASES`` did not find, never reusing a joint.
+#: specific first.  Consulted before ``BVH_ALIASES`` (see ``match_v1``), never reusing a joint.
 #: Sources: Biovision (LeftUpArm/LeftLowArm/LeftUpLeg/LeftLowLeg), Mixamo and Rokoko (LeftArm,
 #: LeftForeArm, LeftUpLeg, LeftLeg, LeftToeBase; Rokoko also LeftThigh/LeftShin), 3ds Max Biped
 #: ("Bip01 L UpperArm", "Bip01 L Forearm", "Bip01 L Thigh", "Bip01 L Calf", "Bip01 L Toe0"),
@@ -199,12 +199,12 @@ V1_VOCABULARY: dict[str, tuple[str, ...]] = {
     "ShoulderLeft": ("leftarm", "leftuparm", "leftupperarm", "leftuarm", "lefthumerus", "leftshoulder"),
     "ElbowLeft": ("leftforearm", "leftlowarm", "leftlowerarm", "leftfarm", "leftelbow"),
     "WristLeft": ("leftwrist", "lefthand"),
-    "HandLeft": ("lefthand", "lefthandmiddle1", "lefthandindex1", "leftfingerbase", "leftfingers", "leftfinger2",
+    "HandLeft": ("lefthand", "lefthandindex1", "lefthandmiddle1", "leftfingerbase", "leftfingers", "leftfinger2",
                  "leftfinger1", "lefthandend", "leftpalm"),
     "ShoulderRight": ("rightarm", "rightuparm", "rightupperarm", "rightuarm", "righthumerus", "rightshoulder"),
     "ElbowRight": ("rightforearm", "rightlowarm", "rightlowerarm", "rightfarm", "rightelbow"),
     "WristRight": ("rightwrist", "righthand"),
-    "HandRight": ("righthand", "righthandmiddle1", "righthandindex1", "rightfingerbase", "rightfingers", "rightfinger2",
+    "HandRight": ("righthand", "righthandindex1", "righthandmiddle1", "rightfingerbase", "rightfingers", "rightfinger2",
                   "rightfinger1", "righthandend", "rightpalm"),
     "HipLeft": ("leftupleg", "leftupperleg", "leftthigh", "leftfemur", "lefthip"),
     "KneeLeft": ("leftleg", "leftlowleg", "leftlowerleg", "leftshin", "leftcalf", "leftknee"),
@@ -282,33 +282,36 @@ def canonical_name(name: str, prefix: str = "") -> str:
 def match_v1(names: tuple[str, ...]) -> tuple[int, ...]:
     """Index of each Kinect v1 joint in ``names`` (-1 where absent), found by name.
 
-    First the exact (case-insensitive) ``BVH_ALIASES``, then ``V1_VOCABULARY`` on canonical names
-    (namespaces, rig prefixes, side conventions and case removed).  No joint serves two Kinect
-    v1 joints.  Wrists are matched before hands and ankles before feet, so that a rig with both
-    a wrist and a hand joint gives each its own.
+    First ``V1_VOCABULARY`` on canonical names (namespaces, rig prefixes, side conventions and
+    case removed), then, for the joints still missing, the Kinect v1 name itself and the exact
+    (case-insensitive) ``BVH_ALIASES``.  The vocabulary comes first because its order settles
+    names that mean different joints in different rigs (``LeftShoulder`` is Mixamo's and Xsens'
+    clavicle but CMU's shoulder).  No joint serves two Kinect v1 joints.  Wrists are matched
+    before hands and ankles before feet, so that a rig with both gives each its own.
     """
-    lower: dict[str, int] = {}
-    for i, n in enumerate(names):
-        lower.setdefault(n.lower(), i)
     to_v1 = [-1] * len(KINECT_V1_NAMES)
     used: set[int] = set()
-    for k, v1 in enumerate(KINECT_V1_NAMES):
-        for cand in (v1, *BVH_ALIASES.get(v1, ())):
-            i = lower.get(cand.lower())
-            if i is not None and i not in used:
-                to_v1[k] = i
-                used.add(i)
-                break
     prefix = common_rig_prefix(names)
     canon: dict[str, int] = {}
     for i, n in enumerate(names):
         canon.setdefault(canonical_name(n, prefix), i)
     order = sorted(range(len(KINECT_V1_NAMES)), key=lambda k: KINECT_V1_NAMES[k].startswith(("Hand", "Foot")))
     for k in order:
-        if to_v1[k] >= 0:
-            continue
         for cand in V1_VOCABULARY[KINECT_V1_NAMES[k]]:
             i = canon.get(cand)
+            if i is not None and i not in used:
+                to_v1[k] = i
+                used.add(i)
+                break
+    lower: dict[str, int] = {}
+    for i, n in enumerate(names):
+        lower.setdefault(n.lower(), i)
+    for k in order:
+        if to_v1[k] >= 0:
+            continue
+        v1 = KINECT_V1_NAMES[k]
+        for cand in (v1, *BVH_ALIASES.get(v1, ())):
+            i = lower.get(cand.lower())
             if i is not None and i not in used:
                 to_v1[k] = i
                 used.add(i)
