@@ -4,13 +4,24 @@ them in a process pool, so numpy work never blocks the API.
 At start-up and every few seconds the dispatcher re-queues jobs whose worker died (lease
 lapsed, or a dead process of this host) — so a job left "running" by a killed server runs
 again after the restart. ``InlineRunner`` runs a job in the caller's thread (tests, scripts).
+
+The pool's processes die with the server, however it ends (``kill -9`` included): on Linux the
+kernel sends them SIGKILL when it goes (``prctl(PR_SET_PDEATHSIG)``), elsewhere a watchdog
+thread in each worker notices that its parent changed. Without that, a worker of a killed server
+ran its job to the end and committed it with no server left; now the job's lease lapses, or the
+restarted server sees the dead worker, and the job runs again from the start.
 """
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import multiprocessing
+import os
+import signal
+import sys
 import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -37,8 +48,42 @@ def settings_payload(settings: Settings) -> dict[str, Any]:
     return d
 
 
-def _init_child(payload: dict[str, Any]) -> None:
+#: prctl option: the signal this process gets when its parent ends (linux/prctl.h)
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent_pid: int, poll_seconds: float = 1.0) -> str:
+    """End this process when ``parent_pid`` (its parent, the server) ends; returns the means used.
+
+    On Linux the kernel sends SIGKILL at the parent's death (``PR_SET_PDEATHSIG``; strictly, at the
+    end of the parent thread that started this process: the runner's dispatcher thread, which lives
+    as long as the pool). Elsewhere, or if prctl fails, a daemon thread polls ``os.getppid()``. A
+    parent that died before either was set up is caught by the check that follows.
+    """
+    how = "watchdog"
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0:
+                how = "pdeathsig"
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:
+        os._exit(1)  # orphaned already
+    if how == "watchdog":
+        def watch() -> None:
+            while os.getppid() == parent_pid:
+                time.sleep(poll_seconds)
+            os._exit(1)
+
+        threading.Thread(target=watch, name="kinegraph-parent-watchdog", daemon=True).start()
+    return how
+
+
+def _init_child(payload: dict[str, Any], parent_pid: int | None = None) -> None:
     global _CTX
+    if parent_pid is not None:
+        die_with_parent(parent_pid)
     _CTX = JobContext.from_settings(Settings(**payload))
 
 
@@ -86,7 +131,7 @@ class InProcessRunner:
     def _new_pool(self) -> ProcessPoolExecutor:
         mp = multiprocessing.get_context("spawn")  # no fork of a threaded server
         return ProcessPoolExecutor(self.ctx.settings.job_workers, mp_context=mp, initializer=_init_child,
-                                   initargs=(settings_payload(self.ctx.settings),))
+                                   initargs=(settings_payload(self.ctx.settings), os.getpid()))
 
     def submit(self, job_id: str) -> None:
         """A job row was queued: wake the dispatcher (the row itself is the queue)."""
@@ -107,8 +152,6 @@ class InProcessRunner:
 
     def _loop(self) -> None:
         last_recover = 0.0
-        import time
-
         while not self._stop.is_set():
             try:
                 now = time.monotonic()
