@@ -193,7 +193,7 @@ BVH_ALIASES: dict[str, tuple[str, ...]] = {
 #: joint, when there is one, is the wrist and ``hand`` then the hand.
 V1_VOCABULARY: dict[str, tuple[str, ...]] = {
     "HipCenter": ("hips", "hip", "pelvis", "root"),
-    "Spine": ("spine1", "spine", "ab", "abdomen", "t12", "l3", "l5", "chest", "torso", "spine2", "lowerback"),
+    "Spine": ("spine1", "spine", "ab", "abdomen", "t12", "l3", "l5", "chest", "torso", "spine2", "t8", "lowerback"),
     "ShoulderCenter": ("neck", "neck1", "neck01", "neckbase", "lowerneck"),
     "Head": ("head",),
     "ShoulderLeft": ("leftarm", "leftuparm", "leftupperarm", "leftuarm", "lefthumerus", "leftshoulder"),

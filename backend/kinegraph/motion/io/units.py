@@ -35,8 +35,10 @@ conventions: Bandai-Namco's bind pose lies along x and its rotations stand it up
 (hips -> shoulder centre / head / spine, 1) and the legs (ankles -> hips, 1).  The axis of the largest component of the weighted sum wins when it
 holds at least ``UP_DOMINANCE`` (0.8) of the sum's length, i.e. the body's axis is within 37° of
 it; otherwise the file is taken as y up (the BVH convention) and the evidence says it was unclear.
-0.8 keeps a y-up figure lying down (trunk along z, rest pose along y) y up, and turns a z-up file
-whose figure leans 30° forward.
+0.8 turns a z-up file whose figure leans 30° forward, and leaves a rest pose standing along y
+with a take lying along z (a tie: 2 against 1 + 1) unclear, hence y up.  Trunk and legs that
+agree on z against a y rest pose *and* lean towards it do outvote it: a file whose world is z up
+through a root rotation looks like that.  Option ``up`` settles any case.
 """
 
 from __future__ import annotations
@@ -229,7 +231,9 @@ def infer_up(pos: np.ndarray, to_v1: tuple[int, ...], rest: np.ndarray | None = 
     ignored = {}
     if rest is not None and len(rest) >= 2:
         rv = _rest_vector(rest, to_v1)
-        if _axis_of(rv) in (2, 3):
+        if not np.linalg.norm(rv) > 0:
+            pass  # a rest pose with every joint in one place says nothing
+        elif _axis_of(rv) in (2, 3):
             votes["rest_pose"] = (rv, 2.0)
         else:
             ignored["rest_pose"] = [round(float(x / np.linalg.norm(rv)), 3) for x in rv]
