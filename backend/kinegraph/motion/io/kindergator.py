@@ -43,16 +43,23 @@ def read(data: bytes, *, source: str, name: str | None = None) -> list[Motion]:
         Kinect v1 joints (F, 20, 3); ``meta`` holds ``user_id``, ``action`` and
         ``start_time_us`` (the first timestamp; ``timestamps_us`` start at 0).
     """
+    end = data.find(b"\n")
+    first = data[: end if end >= 0 else len(data)]
+    n_cols = first.count(b",") + 1 - first.rstrip().endswith(b",")  # counted in the bytes, before decoding them
+    if n_cols > MAX_COLUMNS:
+        raise ReaderError(source, f"the header has {n_cols:,} columns; a Kinder-Gator file has {len(KINECT_V1_NAMES) * 3 + 3} "
+                                  f"(Timestamp, X Y Z of 20 joints, User-ID, Action), at most {MAX_COLUMNS} accepted", line=1)
     lines = split_lines(decode_text(data, source))
     header_no, header = lines[0]
+    n_cols = header.count(",") + 1 - header.rstrip().endswith(",")  # counted before splitting a hostile header
+    if n_cols > MAX_COLUMNS:
+        raise ReaderError(source, f"the header has {n_cols:,} columns; a Kinder-Gator file has {len(KINECT_V1_NAMES) * 3 + 3} "
+                                  f"(Timestamp, X Y Z of 20 joints, User-ID, Action), at most {MAX_COLUMNS} accepted", line=header_no)
     cols = [c.strip() for c in header.split(",")]
     if cols and cols[-1] == "":
         cols = cols[:-1]
     if not cols or cols[0] != "Timestamp":
         raise ReaderError(source, f"expected a header starting 'Timestamp,HipCenterX,...', got {header[:60]!r}", line=header_no)
-    if len(cols) > MAX_COLUMNS:
-        raise ReaderError(source, f"the header has {len(cols):,} columns; a Kinder-Gator file has {len(KINECT_V1_NAMES) * 3 + 3} "
-                                  f"(Timestamp, X Y Z of 20 joints, User-ID, Action), at most {MAX_COLUMNS} accepted", line=header_no)
     index = {c: i for i, c in enumerate(cols)}
     try:
         coord_cols = [index[f"{j}{a}"] for j in KINECT_V1_NAMES for a in "XYZ"]
