@@ -31,16 +31,35 @@ def get_motion_row(motion_id: str, db: DbDep) -> MotionRow:
 MotionDep = Annotated[MotionRow, Depends(get_motion_row)]
 
 
+#: The reader options an upload may set (query parameters), as the OpenAPI page explains them.
+READER_OPTIONS = {
+    "unit_scale": "length unit of a BVH or Kinect v2 CSV file: a unit (m, dm, cm, mm, inch, ft, cmu) or metres per "
+                  "file unit; default: inferred from the skeleton",
+    "up": "up axis of a BVH file: y, z, x, -y, -z or -x; default: inferred",
+    "body": "NTU / Azure Kinect files with several people: main (the main actor, default), all, or a body number",
+    "time_unit": "timestamp unit of a Kinect v2 CSV file: s, ms, us or ticks (100 ns); default: inferred",
+}
+
+
 @router.post("", response_model=list[MotionPublic], status_code=201)
 async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
                  file: UploadFile = File(description="a motion file: .npz, Kinder-Gator/MSRC-12 CSV, BVH ..."),
                  name: str | None = Query(None, min_length=1, max_length=200,
-                                          description="name for a single-clip file")) -> list[MotionRow]:
+                                          description="name for a single-clip file"),
+                 unit_scale: str | None = Query(None, max_length=40, description=READER_OPTIONS["unit_scale"]),
+                 up: str | None = Query(None, max_length=8, description=READER_OPTIONS["up"]),
+                 body: str | None = Query(None, max_length=20, description=READER_OPTIONS["body"]),
+                 time_unit: str | None = Query(None, max_length=8, description=READER_OPTIONS["time_unit"]),
+                 ) -> list[MotionRow]:
     """Upload a motion file (format auto-detected); a multi-clip file gives several motions.
 
     Reading is bounded by ``max_decode_bytes`` (413 when the file would decode to more); a file
-    with no usable frame (no tracked skeleton and no cloud) is refused (422).
+    with no usable frame (no tracked skeleton and no cloud) is refused (422).  Reader options
+    (``unit_scale``, ``up``, ``body``, ``time_unit``) override what the reader infers; a bad value,
+    or an option the file's format does not take, is refused (422, naming the option) and nothing
+    is stored.  Each motion's ``reading`` says what was decided and how.
     """
+    opts = {k: v for k, v in (("unit_scale", unit_scale), ("up", up), ("body", body), ("time_unit", time_unit)) if v is not None}
     data = await file.read(settings.max_upload_bytes + 1)
     if len(data) > settings.max_upload_bytes:
         raise ApiError(413, f"file is over the limit of {settings.max_upload_bytes} bytes")
@@ -48,14 +67,18 @@ async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
         raise ApiError(422, "the uploaded file is empty")
     # Reading a file is CPU work bounded by the decode budget: off the event loop, so /healthz and
     # other requests are answered meanwhile.
-    return await run_in_threadpool(_read_and_store, db, blobs, settings, data, file.filename or "upload", name)
+    return await run_in_threadpool(_read_and_store, db, blobs, settings, data, file.filename or "upload", name, opts)
 
 
-def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str | None) -> list[MotionRow]:
+def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str | None, opts: dict) -> list[MotionRow]:
     from kinegraph.motion.io import load_motions_bytes
+    from kinegraph.motion.io.units import reading_summary
 
     with decode_budget(settings.max_decode_bytes):
-        motions = load_motions_bytes(data, filename)
+        try:
+            motions = load_motions_bytes(data, filename, **opts)
+        except TypeError as exc:  # an option the format does not take: name it
+            raise ApiError(422, f"{filename}: {exc}; leave it unset for this file") from None
     if not motions:
         raise ApiError(422, f"{filename}: no motion found in the file")
     if name and len(motions) == 1:
@@ -67,6 +90,8 @@ def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str |
                                 f"tracked skeleton, and there is no cloud; nothing was stored")
     rows = [store_motion(db, blobs, m) for m in motions]
     db.commit()
+    for row, m in zip(rows, motions):
+        row.reading = reading_summary(m.meta)  # not a column: the answer's account of the reading
     return rows
 
 

@@ -16,6 +16,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="folder for graph.json, splices.npz and skeletons.npz")
     p.add_argument("--preset", default="default", choices=sorted(PRESETS), help="'paper' = the paper taken literally; 'default' = with the fixes (default)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a parameter, e.g. loops.min_period_fraction=0.9 (repeatable)")
+    p.add_argument("--read", action="append", default=[], metavar="NAME=VALUE",
+                   help="a reader option for every FILE, e.g. unit_scale=cm or unit_scale=0.01 (BVH, Kinect v2 CSV), "
+                        "up=z (BVH), body=all or body=1 (NTU, Azure Kinect), time_unit=ms (Kinect v2 CSV); default: "
+                        "inferred, and said in the summary (repeatable)")
     p.add_argument("--fps", type=float, default=None,
                    help="graph frame rate (default 30); window and splice.n count frames (the paper's values are for 30 fps), "
                         "so scale them with it, e.g. --fps 120 --param window=20 --param splice.n=8")
@@ -28,6 +32,38 @@ def make_params(preset_name: str, overrides: list[str], fps: float | None) -> Gr
     if fps is not None:
         ov.append(f"fps={fps}")
     return with_overrides(params, ov) if ov else params
+
+
+def reader_options(items: list[str]) -> dict[str, str]:
+    """``["unit_scale=cm", "up=z"]`` -> ``{"unit_scale": "cm", "up": "z"}``; the readers check the values."""
+    opts: dict[str, str] = {}
+    for item in items:
+        name, eq, value = item.partition("=")
+        if not eq or not name.strip() or not value.strip():
+            raise CLIError(f"--read {item!r}: expected NAME=VALUE, e.g. --read unit_scale=cm")
+        opts[name.strip()] = value.strip()
+    return opts
+
+
+def reading_line(m) -> str:
+    """How a file was read, when a reader decided something (unit, up axis, body)."""
+    from kinegraph.motion.io.units import reading_summary
+
+    r = reading_summary(m.meta)
+    if not {"unit", "up_axis", "body_id"} & set(r):
+        return ""  # nothing was decided (a native file, a fixed-layout Kinect v1 format)
+    parts = []
+    if "unit" in r:
+        parts.append(f"unit {r['unit']} ({r.get('unit_by', '')})")
+    if "up_axis" in r:
+        parts.append(f"{r['up_axis']} up ({r.get('up_by', '')})")
+    if "height_m" in r:
+        parts.append(f"{r['height_m']:.2f} m tall")
+    if "body_id" in r:
+        parts.append(f"body {r.get('body_index')} of {r.get('bodies')} (id {r['body_id']})")
+    if "warning" in r:
+        parts.append(f"warning: {r['warning']}")
+    return f"  read {m.name}: " + "; ".join(parts) if parts else ""
 
 
 def _f(x, fmt: str = ".3f") -> str:
@@ -121,16 +157,25 @@ def run(args: argparse.Namespace) -> int:
     from kinegraph.motion.pipeline import build_graph
 
     params = make_params(args.preset, args.param, args.fps)
-    motions = []
+    opts = reader_options(args.read)
+    motions, notes = [], []
     for f in args.files:
         path = Path(f)
         if not path.exists():
             raise CLIError(f"{f}: no such file")
-        motions += load_motions(path)
+        try:
+            read = load_motions(path, **opts)
+        except TypeError as exc:  # an option this file's format does not take
+            raise CLIError(f"{f}: {exc} (--read applies to every FILE)") from None
+        notes += [line for m in read if (line := reading_line(m))]
+        motions += read
     if not motions:
         raise CLIError("the files hold no motions")
     result = build_graph(motions, params)
     out = result.save(args.out)
+    if notes:
+        print("how the files were read (override with --read NAME=VALUE):")
+        print("\n".join(notes))
     print(format_summary(result))
     print(f"wrote {out} and the spliced frames beside it")
     return 0

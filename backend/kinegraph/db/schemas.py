@@ -49,6 +49,8 @@ class MotionPublic(_Out):
     sha256: str
     size_bytes: int
     created_at: datetime
+    reading: dict | None = Field(None, description="upload answers only: how the file was read (unit, up axis, "
+                                                   "body, and whether each was inferred or given)")
 
 
 class MotionUpdate(BaseModel):

@@ -293,3 +293,20 @@ def fix_hint(option: str, example: str) -> str:
     """Where a reader option is set, for messages: CLI, API and editor."""
     return (f"set {option} (command line: --read {option}={example}; API: POST /motions?{option}={example}; "
             f"editor: the upload options)")
+
+
+def reading_summary(meta: dict) -> dict:
+    """The decisions of a reader, from a motion's ``meta``, short enough to show a user:
+    format, unit (and how it was decided), up axis (and how), height, body, any warning."""
+    keys = ("format", "unit", "unit_scale", "up_axis", "height_m", "time_unit", "body_index", "body_id")
+    out = {k: meta[k] for k in keys if k in meta}
+    for k, src in (("unit_by", "unit_inference"), ("up_by", "up_inference"), ("time_by", "time_inference")):
+        ev = meta.get(src)
+        if isinstance(ev, dict) and "by" in ev:
+            out[k] = ev["by"]
+    warning = (meta.get("unit_inference") or {}).get("warning")
+    if warning:
+        out["warning"] = warning
+    if isinstance(meta.get("bodies"), dict):
+        out["bodies"] = len(meta["bodies"].get("bodies", []))
+    return out
