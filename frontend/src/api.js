@@ -75,13 +75,15 @@ export class Api {
 
 	}
 
-	/** Upload one file with progress (onProgress(fraction)); resolves to the motions made from it. */
-	upload( file, onProgress ) {
+	/** Upload one file with progress (onProgress(fraction)); resolves to the motions made from it.
+	 * options: reader options ({ unit_scale, up, body, time_unit }); empty ones are not sent. */
+	upload( file, onProgress, options = {} ) {
 
 		return new Promise( ( resolve, reject ) => {
 
 			const xhr = new XMLHttpRequest();
-			xhr.open( 'POST', `${ this.base }/motions` );
+			const query = new URLSearchParams( Object.entries( options ).filter( ( [ , v ] ) => v !== '' && v != null ) ).toString();
+			xhr.open( 'POST', `${ this.base }/motions${ query ? '?' + query : '' }` );
 			xhr.setRequestHeader( 'Authorization', `Bearer ${ this.token }` );
 			xhr.upload.onprogress = ( e ) => e.lengthComputable && onProgress( e.loaded / e.total );
 			xhr.onload = () => {

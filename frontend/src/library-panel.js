@@ -6,6 +6,21 @@ import { parseNpz } from './npz.js';
 
 const MAX_CLOUD_POINTS = 2e6; // points fetched at most for playback; longer clouds play their first frames (download size)
 
+/** " — cm (inferred), z up (inferred), 1.74 m" from an upload's `reading`; "" when nothing was decided. */
+export function describeReading( r ) {
+
+	if ( ! r || ( r.unit === undefined && r.up_axis === undefined && r.body_id === undefined ) ) return '';
+	const how = ( by ) => ( by && by.startsWith( 'option' ) ? t( 'readGiven' ) : by === 'skeleton' ? t( 'readInferred' ) : t( 'readFormat' ) );
+	const parts = [];
+	if ( r.unit !== undefined ) parts.push( `${ r.unit === 'given' ? r.unit_scale + ' m/unit' : r.unit } (${ how( r.unit_by ) })` );
+	if ( r.up_axis !== undefined ) parts.push( t( 'readUp', r.up_axis, how( r.up_by ) ) );
+	if ( r.height_m !== undefined ) parts.push( `${ r.height_m.toFixed( 2 ) } m` );
+	if ( r.body_id !== undefined ) parts.push( t( 'readBody', r.body_index, r.bodies ) );
+	if ( r.warning ) parts.push( r.warning );
+	return ' — ' + parts.join( ', ' );
+
+}
+
 export class LibraryPanel {
 
 	constructor( editor ) {
@@ -28,6 +43,7 @@ export class LibraryPanel {
 	async upload( files ) {
 
 		const list = $( 'uploads' );
+		const options = { unit_scale: $( 'opt-unit' ).value, up: $( 'opt-up' ).value, body: $( 'opt-body' ).value };
 		let added = 0;
 		for ( const file of files ) {
 
@@ -37,10 +53,10 @@ export class LibraryPanel {
 			list.append( li );
 			try {
 
-				const motions = await this.editor.api.upload( file, ( f ) => ( bar.value = f ) );
+				const motions = await this.editor.api.upload( file, ( f ) => ( bar.value = f ), options );
 				bar.value = 1;
 				added += motions.length;
-				status.textContent = motions.map( ( m ) => `${ m.name } (${ m.frames })` ).join( ', ' );
+				status.textContent = motions.map( ( m ) => `${ m.name } (${ m.frames })${ describeReading( m.reading ) }` ).join( ', ' );
 				li.classList.add( 'done' );
 
 			} catch ( err ) {
