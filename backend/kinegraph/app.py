@@ -27,6 +27,7 @@ from kinegraph.db.session import make_engine, make_session_factory, migrate, ses
 from kinegraph.db.store import sweep_orphan_versions
 from kinegraph.docs_ui import install_docs
 from kinegraph.jobs.context import JobContext
+from kinegraph.security_headers import SecurityHeadersMiddleware, html_page
 from kinegraph.settings import Settings, get_settings
 
 
@@ -96,7 +97,7 @@ def _mount_static(app: FastAPI, settings: Settings) -> None:
             f = _safe_file(settings.viewer_dir, "index.html")
         if f is None:
             return JSONResponse({"detail": "the viewer app is not installed on this server (viewer/index.html)"}, 404)
-        return FileResponse(f, headers={"Cache-Control": "no-cache"})
+        return _file(f)
 
     @app.get("/{path:path}", include_in_schema=False)
     def editor(path: str):
@@ -112,7 +113,14 @@ def _mount_static(app: FastAPI, settings: Settings) -> None:
             return HTMLResponse("<!doctype html><title>kinegraph</title><h1>kinegraph server</h1>"
                                 "<p>The editor is not installed here. The API is documented at "
                                 "<a href='/docs'>/docs</a>.</p>")
-        return FileResponse(f, headers={"Cache-Control": "no-cache"})
+        return _file(f)
+
+
+def _file(f: Path):
+    """A file of the editor or the viewer; HTML pages with their security headers."""
+    if f.suffix.lower() in (".html", ".htm"):
+        return html_page(f, headers={"Cache-Control": "no-cache"})
+    return FileResponse(f, headers={"Cache-Control": "no-cache"})
 
 
 def create_app(settings: Settings | None = None, runner: str | None = None) -> FastAPI:
@@ -161,5 +169,6 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
                            allow_headers=["Authorization", "Content-Type", "X-Chunk-SHA256", "If-None-Match"],
                            expose_headers=["ETag"])
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_upload_bytes, timeout=settings.body_read_timeout_s)
+    app.add_middleware(SecurityHeadersMiddleware)  # outermost: every answer, errors included
     _mount_static(app, settings)
     return app

@@ -11,6 +11,8 @@ from fastapi import FastAPI, HTTPException
 from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import FileResponse, HTMLResponse
 
+from kinegraph.security_headers import page_headers
+
 ASSETS = "/docs/assets"
 #: the only files the page needs (nothing else of the package is served)
 _FILES = {"swagger-ui-bundle.js", "swagger-ui.css", "favicon-32x32.png"}
@@ -40,11 +42,13 @@ def install_docs(app: FastAPI) -> None:
 
     @app.get("/docs", include_in_schema=False)
     def docs() -> HTMLResponse:
-        """Swagger UI of the OpenAPI schema, with local assets."""
-        return get_swagger_ui_html(openapi_url=app.openapi_url or "/openapi.json", title=f"{app.title} - API",
+        """Swagger UI of the OpenAPI schema, with local assets (its inline start-up script allowed by hash)."""
+        page = get_swagger_ui_html(openapi_url=app.openapi_url or "/openapi.json", title=f"{app.title} - API",
                                    swagger_js_url=f"{ASSETS}/swagger-ui-bundle.js",
                                    swagger_css_url=f"{ASSETS}/swagger-ui.css",
                                    swagger_favicon_url=f"{ASSETS}/favicon-32x32.png")
+        page.headers.update(page_headers(bytes(page.body).decode("utf-8")))
+        return page
 
     @app.get(ASSETS + "/{name}", include_in_schema=False)
     def docs_asset(name: str) -> FileResponse:

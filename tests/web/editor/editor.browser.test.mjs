@@ -8,6 +8,7 @@ import { existsSync, mkdirSync, readdirSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { createRequire } from 'node:module';
 import { ART, REPO, TOKEN, launch, litShare, pixels, startServer, stopServer } from './serve.mjs';
+import { assertPageHeaders, watchCsp } from '../csp.mjs';
 
 const KINDERGATOR = resolve( REPO, '../shared/datasets/kinect_v1/kindergator' );
 // QR decoding: the jsQR the viewer ships for its scanner (viewer/package.json)
@@ -40,6 +41,7 @@ test( 'author: upload, build, inspect, correct with undo, publish; tablet: scan 
 	const files = readdirSync( KINDERGATOR ).filter( ( f ) => f.startsWith( 'POSE-p565_' ) ).sort().map( ( f ) => join( KINDERGATOR, f ) );
 	assert.equal( files.length, 9, 'nine Kinder-Gator recordings of p565' );
 	const context = await browser.newContext( { viewport: { width: 1400, height: 1000 }, locale: 'en-US' } );
+	const csp = await watchCsp( context ); // the editor works under its Content-Security-Policy (issue 13)
 	const page = await context.newPage();
 	const errors = [];
 	page.on( 'pageerror', ( e ) => errors.push( e.message ) );
@@ -47,7 +49,7 @@ test( 'author: upload, build, inspect, correct with undo, publish; tablet: scan 
 	try {
 
 		// sign in (a wrong token is refused first)
-		await page.goto( base + '/' );
+		await assertPageHeaders( await page.goto( base + '/' ) );
 		await page.fill( '#token', 'not-a-token' );
 		await page.click( '#sign-in-form button[type=submit]' );
 		await page.waitForFunction( () => document.querySelector( '#sign-in-error' ).textContent.length > 0 );
@@ -174,15 +176,17 @@ test( 'author: upload, build, inspect, correct with undo, publish; tablet: scan 
 		assert.equal( url, await page.textContent( '#share-url' ) );
 		assert.ok( url.startsWith( `${ base }/v/` ), url );
 		assert.deepEqual( errors, [] );
+		assert.deepEqual( csp, [], 'no CSP violation in the editor (three.js, graph, heat maps, QR image)' );
 
 		// the tablet opens the decoded link and plays the animation
 		const tablet = await browser.newContext( { viewport: { width: 1024, height: 768 }, deviceScaleFactor: 1, hasTouch: true, isMobile: true, locale: 'en-US' } );
 		try {
 
+			const tcsp = await watchCsp( tablet );
 			const tp = await tablet.newPage();
 			const terrors = [];
 			tp.on( 'pageerror', ( e ) => terrors.push( e.message ) );
-			await tp.goto( url );
+			await assertPageHeaders( await tp.goto( url ) );
 			await tp.waitForFunction( () => globalThis.kinegraph && globalThis.kinegraph.state.phase === 'playing' && globalThis.kinegraph.state.framesPlayed > 10, null, { timeout: 30000 } );
 			const shot = await pixels( tp, await tp.locator( '#view' ).screenshot() );
 			assert.ok( litShare( shot ) > 0.002, 'the figure is drawn on the tablet' );
@@ -190,6 +194,7 @@ test( 'author: upload, build, inspect, correct with undo, publish; tablet: scan 
 			assert.equal( await tp.locator( '#motions button', { hasText: 'Jumping jacks!' } ).count(), 1, 'the renamed button' );
 			await tp.screenshot( { path: join( ART, '7-tablet.png' ) } );
 			assert.deepEqual( terrors, [] );
+			assert.deepEqual( tcsp, [], 'no CSP violation in the viewer' );
 
 		} finally {
 

@@ -6,6 +6,7 @@ import { join } from 'node:path';
 import { REPO } from './fixture.mjs';
 import { startKinegraph } from './kinegraph-server.mjs';
 import { launch, tabletContext } from './browser.mjs';
+import { assertPageHeaders, watchCsp } from '../csp.mjs';
 import { modelFromManifest } from '../../../viewer/src/player.js';
 
 const ART = join( REPO, 'artifacts', 'viewer' );
@@ -37,8 +38,8 @@ async function openShare( context, token = TOKEN ) {
 	const page = await context.newPage();
 	const errors = [];
 	page.on( 'pageerror', ( e ) => errors.push( e.message ) );
-	await page.goto( `${ server.url }/v/${ token }` );
-	return { page, errors };
+	const response = await page.goto( `${ server.url }/v/${ token }` );
+	return { page, errors, response };
 
 }
 
@@ -47,9 +48,11 @@ const playing = ( page ) => page.waitForFunction( () => globalThis.kinegraph && 
 test( 'a share link shows the figure, and a tap switches motion within the announced wait', async () => {
 
 	const context = await tabletContext( browser );
+	const csp = await watchCsp( context ); // the viewer works under its Content-Security-Policy (issue 13)
 	try {
 
-		const { page, errors } = await openShare( context );
+		const { page, errors, response } = await openShare( context );
+		await assertPageHeaders( response );
 		await playing( page );
 		await page.waitForFunction( () => globalThis.kinegraph.state.framesPlayed > 5 && globalThis.kinegraph.state.loadedMs !== null, null, { timeout: 20000 } );
 		const px = await page.evaluate( () => globalThis.kinegraph.readPixels() );
@@ -120,6 +123,7 @@ test( 'a share link shows the figure, and a tap switches motion within the annou
 		assert.equal( await page.locator( '#motions button.current' ).getAttribute( 'data-motion' ), id );
 		await page.screenshot( { path: join( ART, 'tablet-after-switch.png' ) } );
 		assert.deepEqual( errors, [] );
+		assert.deepEqual( csp, [], 'no CSP violation in the viewer (WebGL, decode worker, service worker)' );
 
 	} finally {
 
@@ -322,6 +326,7 @@ test( 'on a desktop the mouse orbits and the wheel zooms', async () => {
 test( 'after one visit the animation plays again with the network cut (service worker)', async () => {
 
 	const context = await tabletContext( browser );
+	const csp = await watchCsp( context );
 	try {
 
 		const { page } = await openShare( context );
@@ -339,6 +344,7 @@ test( 'after one visit the animation plays again with the network cut (service w
 		const px = await page.evaluate( () => globalThis.kinegraph.readPixels() );
 		assert.ok( px.lit > 0.003 * px.width * px.height );
 		await page.screenshot( { path: join( ART, 'tablet-offline.png' ) } );
+		assert.deepEqual( csp, [], 'no CSP violation, online or served by the service worker' );
 
 	} finally {
 
