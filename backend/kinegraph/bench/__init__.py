@@ -14,4 +14,5 @@ BENCHMARKS: dict[str, str] = {
     "capture": "kinegraph.bench.capture",
     "load": "kinegraph.bench.load",
     "finish": "kinegraph.bench.finish",
+    "soak": "kinegraph.bench.soak",
 }
