@@ -115,7 +115,8 @@ def read(data: bytes, *, source: str, name: str | None = None, unit_scale=None, 
     t_us = np.round((t_raw - t_raw[0]) * TIME_UNITS[tu]).astype(np.int64)
     check_timestamps(t_us, source, [no for no, _ in lines])
     if given is None:
-        unit, scale, unit_ev = units.infer_unit(xyz[valid], KINECT_V2.to_v1)
+        tracked = np.where((state > 0)[..., None], xyz, np.nan)  # untracked joints measure nothing
+        unit, scale, unit_ev = units.infer_unit(tracked[valid], KINECT_V2.to_v1)
         if unit is None:
             raise ReaderError(source, "cannot tell the length unit: no body part could be measured; " + units.fix_hint("unit_scale", "m"))
     else:

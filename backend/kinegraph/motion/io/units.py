@@ -142,7 +142,8 @@ def _chain_length(pos: np.ndarray, to_v1: tuple[int, ...], chain: tuple[int, ...
     if any(i < 0 for i in idx):
         return None
     seg = sum(np.linalg.norm(pos[:, a] - pos[:, b], axis=-1) for a, b in zip(idx, idx[1:]))
-    v = float(np.median(seg))
+    seg = seg[np.isfinite(seg)]  # NaN marks a joint not tracked in that frame
+    v = float(np.median(seg)) if seg.size else 0.0
     return v if v > 0 and math.isfinite(v) else None
 
 
@@ -153,7 +154,7 @@ def measure(pos: np.ndarray, to_v1: tuple[int, ...], rest: np.ndarray | None = N
     Parameters
     ----------
     pos : ndarray of shape (F, J, 3)
-        Joint positions in file units (valid frames only).
+        Joint positions in file units (valid frames only; NaN where a joint is not tracked).
     to_v1 : tuple of 20 int
         Index of each Kinect v1 joint in ``pos`` or -1.
     rest : ndarray of shape (J, 3), optional
