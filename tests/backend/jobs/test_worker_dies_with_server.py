@@ -32,6 +32,13 @@ def _stat(pid: int) -> tuple[str, int] | None:
     return fields[0], int(fields[1])
 
 
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
+
+
 def _children(pid: int) -> dict[int, str]:
     """Child pids of ``pid`` with their command lines."""
     out = {}
@@ -39,10 +46,7 @@ def _children(pid: int) -> dict[int, str]:
         if d.name.isdigit():
             st = _stat(int(d.name))
             if st is not None and st[1] == pid:
-                try:
-                    out[int(d.name)] = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-                except OSError:
-                    pass
+                out[int(d.name)] = _cmdline(int(d.name))
     return out
 
 
@@ -59,6 +63,7 @@ def test_kill_9_of_the_server_alone_ends_its_workers_and_the_restarted_server_re
     port, env = free_port(), env_for(tmp_path, KINEGRAPH_JOB_LEASE_SECONDS="3")
     base = f"http://127.0.0.1:{port}"
     server = start_server(tmp_path, port, env)
+    workers: dict[int, str] = {}
     try:
         with httpx.Client(base_url=base, headers=auth(), timeout=30) as c:
             get = lambda p: c.get(p)  # noqa: E731
@@ -89,3 +94,6 @@ def test_kill_9_of_the_server_alone_ends_its_workers_and_the_restarted_server_re
             assert len(c.get(f"/api/v1/animations/{aid}/versions").json()) == 1
     finally:
         server.kill()
+        for pid, cmd in workers.items():  # orphans of a failed run are in the dead server's group: end them here
+            if _alive(pid) and _stat(pid)[1] != server.p.pid and _cmdline(pid) == cmd:
+                os.kill(pid, signal.SIGKILL)
