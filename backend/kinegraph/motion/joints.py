@@ -187,30 +187,33 @@ BVH_ALIASES: dict[str, tuple[str, ...]] = {
 #: MotionBuilder HumanIK (Character1_LeftUpLeg ...), Xsens MVN (Pelvis, L5, T8, RightUpperArm,
 #: RightUpperLeg, RightLowerLeg; older: RightHip, RightKnee, RightAnkle, RightToe), Perception
 #: Neuron (Hips, Spine1..3, LeftArm ...), OptiTrack Motive (Hip, Ab, Chest, LUArm, LFArm, LThigh,
-#: LShin, LToe), CMU/MocapBank (LeftHip, LeftKnee, LeftAnkle, LeftShoulder, LeftElbow, LeftWrist).
+#: LShin, LToe), CMU/MocapBank (LeftHip, LeftKnee, LeftAnkle, LeftShoulder, LeftElbow, LeftWrist),
+#: Unreal's mannequin (pelvis, spine_01, neck_01, upperarm_l, lowerarm_l, thigh_l, calf_l, ball_l),
+#: Daz Genesis (hip, abdomenLower, neckLower, lShldrBend, lForearmBend, lThighBend, lShin, lToe).
 #: Order matters where vocabularies collide: Mixamo's ``LeftShoulder`` is the clavicle and
 #: ``LeftArm`` the shoulder joint, so ``arm``/``upperarm`` come before ``shoulder``; a wrist
 #: joint, when there is one, is the wrist and ``hand`` then the hand.
 V1_VOCABULARY: dict[str, tuple[str, ...]] = {
     "HipCenter": ("hips", "hip", "pelvis", "root"),
-    "Spine": ("spine1", "spine", "ab", "abdomen", "t12", "l3", "l5", "chest", "torso", "spine2", "t8", "lowerback"),
-    "ShoulderCenter": ("neck", "neck1", "neck01", "neckbase", "lowerneck"),
+    "Spine": ("spine1", "spine", "spine01", "ab", "abdomen", "abdomenlower", "t12", "l3", "l5", "chest", "torso", "spine2",
+              "spine02", "t8", "lowerback"),
+    "ShoulderCenter": ("neck", "neck1", "neck01", "neckbase", "lowerneck", "necklower"),
     "Head": ("head",),
-    "ShoulderLeft": ("leftarm", "leftuparm", "leftupperarm", "leftuarm", "lefthumerus", "leftshoulder"),
-    "ElbowLeft": ("leftforearm", "leftlowarm", "leftlowerarm", "leftfarm", "leftelbow"),
+    "ShoulderLeft": ("leftarm", "leftuparm", "leftupperarm", "leftuarm", "lefthumerus", "leftshldrbend", "leftshoulder"),
+    "ElbowLeft": ("leftforearm", "leftlowarm", "leftlowerarm", "leftfarm", "leftforearmbend", "leftelbow"),
     "WristLeft": ("leftwrist", "lefthand"),
     "HandLeft": ("lefthand", "lefthandindex1", "lefthandmiddle1", "leftfingerbase", "leftfingers", "leftfinger2",
                  "leftfinger1", "lefthandend", "leftpalm"),
-    "ShoulderRight": ("rightarm", "rightuparm", "rightupperarm", "rightuarm", "righthumerus", "rightshoulder"),
-    "ElbowRight": ("rightforearm", "rightlowarm", "rightlowerarm", "rightfarm", "rightelbow"),
+    "ShoulderRight": ("rightarm", "rightuparm", "rightupperarm", "rightuarm", "righthumerus", "rightshldrbend", "rightshoulder"),
+    "ElbowRight": ("rightforearm", "rightlowarm", "rightlowerarm", "rightfarm", "rightforearmbend", "rightelbow"),
     "WristRight": ("rightwrist", "righthand"),
     "HandRight": ("righthand", "righthandindex1", "righthandmiddle1", "rightfingerbase", "rightfingers", "rightfinger2",
                   "rightfinger1", "righthandend", "rightpalm"),
-    "HipLeft": ("leftupleg", "leftupperleg", "leftthigh", "leftfemur", "lefthip"),
+    "HipLeft": ("leftupleg", "leftupperleg", "leftthigh", "leftthighbend", "leftfemur", "lefthip"),
     "KneeLeft": ("leftleg", "leftlowleg", "leftlowerleg", "leftshin", "leftcalf", "leftknee"),
     "AnkleLeft": ("leftankle", "leftfoot"),
     "FootLeft": ("leftfoot", "lefttoebase", "lefttoe", "lefttoe0", "lefttoes", "leftball"),
-    "HipRight": ("rightupleg", "rightupperleg", "rightthigh", "rightfemur", "righthip"),
+    "HipRight": ("rightupleg", "rightupperleg", "rightthigh", "rightthighbend", "rightfemur", "righthip"),
     "KneeRight": ("rightleg", "rightlowleg", "rightlowerleg", "rightshin", "rightcalf", "rightknee"),
     "AnkleRight": ("rightankle", "rightfoot"),
     "FootRight": ("rightfoot", "righttoebase", "righttoe", "righttoe0", "righttoes", "rightball"),
@@ -266,7 +269,7 @@ def canonical_name(name: str, prefix: str = "") -> str:
     n = n.strip(_SEP)
     side = ""
     m = (re.match(r"^(left|right)(?=[^a-z]|$)(.*)$", n, re.I) or re.match(r"^(left|right)(.*)$", n, re.I)
-         or re.match(r"^([lr])[ _\-.](.*)$", n, re.I) or re.match(r"^([LR])([A-Z].*)$", n))
+         or re.match(r"^([lr])[ _\-.](.*)$", n, re.I) or re.match(r"^([LRlr])([A-Z].*)$", n))
     if m:
         side, rest = m.group(1), m.group(2)
     else:

@@ -249,7 +249,18 @@ BLENDER = {"Hips": "hips", "Chest": "spine", "Neck": "neck", "Head": "head", "Le
            "LeftLowLeg": "shin.L", "LeftFoot": "foot.L", "RightUpLeg": "thigh.R", "RightLowLeg": "shin.R", "RightFoot": "foot.R"}
 
 
-@pytest.mark.parametrize("vocabulary", [BIPED, XSENS, OPTITRACK, ROKOKO, BLENDER], ids=["biped", "xsens", "optitrack", "rokoko", "blender"])
+UNREAL = {"Hips": "pelvis", "Chest": "spine_01", "Neck": "neck_01", "Head": "head", "LeftCollar": "clavicle_l",
+          "LeftUpArm": "upperarm_l", "LeftLowArm": "lowerarm_l", "LeftHand": "hand_l", "RightCollar": "clavicle_r",
+          "RightUpArm": "upperarm_r", "RightLowArm": "lowerarm_r", "RightHand": "hand_r", "LeftUpLeg": "thigh_l",
+          "LeftLowLeg": "calf_l", "LeftFoot": "foot_l", "RightUpLeg": "thigh_r", "RightLowLeg": "calf_r", "RightFoot": "foot_r"}
+DAZ = {"Hips": "hip", "Chest": "abdomenLower", "Neck": "neckLower", "Head": "head", "LeftCollar": "lCollar",
+       "LeftUpArm": "lShldrBend", "LeftLowArm": "lForearmBend", "LeftHand": "lHand", "RightCollar": "rCollar",
+       "RightUpArm": "rShldrBend", "RightLowArm": "rForearmBend", "RightHand": "rHand", "LeftUpLeg": "lThighBend",
+       "LeftLowLeg": "lShin", "LeftFoot": "lFoot", "RightUpLeg": "rThighBend", "RightLowLeg": "rShin", "RightFoot": "rFoot"}
+
+
+@pytest.mark.parametrize("vocabulary", [BIPED, XSENS, OPTITRACK, ROKOKO, BLENDER, UNREAL, DAZ],
+                         ids=["biped", "xsens", "optitrack", "rokoko", "blender", "unreal", "daz"])
 def test_exporter_vocabularies_map_to_the_same_kinect_joints(vocabulary):
     text = bio()
     for old, new in vocabulary.items():
