@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import json
 import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -124,10 +126,23 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
     return vid
 
 
+@contextmanager
+def _cancellable(run: JobRun) -> Iterator[None]:
+    """The core's one cancellation exception becomes the job's: ``LeaseLost`` when another
+    worker took the job over, else ``JobCancelled`` (the job ends ``cancelled``, stores nothing)."""
+    from kinegraph.motion.cancel import Cancelled
+
+    try:
+        yield
+    except Cancelled:
+        run.handle.check()
+        raise JobCancelled("cancelled on request") from None
+
+
 def build_animation(run: JobRun, job_id: str) -> str:
     """Build an animation's motion graph from its motions, preset and overrides; returns the version id."""
     from kinegraph.motion.params import preset, with_overrides
-    from kinegraph.motion.pipeline import BuildCancelled, build_graph
+    from kinegraph.motion.pipeline import build_graph
 
     job, anim, rows = _load_inputs(run, job_id)
     run.progress("loading", 0.0)
@@ -136,11 +151,8 @@ def build_animation(run: JobRun, job_id: str) -> str:
         motions.append(load_motion(run.ctx.blobs, r).replace(name=r.name))  # the library's (renamed) name
         run.progress("loading", LOAD * (i + 1) / len(rows))
     params = with_overrides(preset(anim.preset), anim.overrides or {})
-    try:
+    with _cancellable(run):
         result = build_graph(motions, params, progress=_pipeline_progress(run), cancel=run.cancelled)
-    except BuildCancelled:
-        run.handle.check()  # LeaseLost when another worker took over, else JobCancelled
-        raise JobCancelled("cancelled on request") from None
     run.handle.check()
     return _save_version(run, job, anim, result, [r.name for r in rows], "build", None)
 
@@ -188,7 +200,8 @@ def resplice_animation(run: JobRun, job_id: str) -> str:
     result = _with_names(result, [r.name for r in rows])
     edits = {k: job.payload[k] for k in ("loops", "transitions") if job.payload.get(k) is not None}
     run.progress("splicing", LOAD)
-    new = apply_edits(result, **edits)
+    with _cancellable(run):
+        new = apply_edits(result, **edits, cancel=run.cancelled)
     run.handle.check()
     return _save_version(run, job, anim, new, [r.name for r in rows], "edit", base.id)
 

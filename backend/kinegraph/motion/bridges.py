@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from kinegraph.motion.activity import active_part, joint_speed
+from kinegraph.motion.cancel import check
 from kinegraph.motion.align import aligned_dist_motion_bounded, aligned_dist_motion_pairs, pair_alignment
 from kinegraph.motion.distance import dist_motion
 from kinegraph.motion.loops import Loop, splice_ready
@@ -214,7 +215,7 @@ def add_bridges(
     transitions : list of Transition
         The search's result (not changed).
     cancel : callable() -> bool, optional
-        Polled between additions; the caller raises.
+        Polled between additions; ``Cancelled`` is raised when it returns True.
     """
     M = len(joints)
     trans = list(transitions)
@@ -247,8 +248,7 @@ def add_bridges(
 
     n_frames = [len(X) for X in joints]
     for _ in range(3 * M):
-        if cancel is not None and cancel():
-            break
+        check(cancel, "bridges")
         R = model_of(n_frames, loops, trans, params.splice.n).reach()
         if R.all():
             break
@@ -352,8 +352,7 @@ def add_shortcuts(
     total, per = excess_of(model)
     tried: set[int] = set()
     while total > 0:
-        if cancel is not None and cancel():
-            break
+        check(cancel, "shortcuts")
         if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (len(trans) + 1):
             break
         todo = [a for a in looped if per[a] > 0 and a not in tried]

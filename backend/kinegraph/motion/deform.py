@@ -36,6 +36,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
+from kinegraph.motion.cancel import check
 from kinegraph.motion.joints import KINECT_V1_BONES
 
 __all__ = [
@@ -795,7 +796,7 @@ def deform_splices(motions, splices, params: DeformParams = DeformParams(), *, p
     params : DeformParams
     progress : callable(done, total), optional
     cancel : callable() -> bool, optional
-        Checked between frames; when it returns True, ``InterruptedError`` is raised.
+        Checked between frames; when it returns True, ``Cancelled`` is raised.
 
     Returns
     -------
@@ -818,8 +819,7 @@ def deform_splices(motions, splices, params: DeformParams = DeformParams(), *, p
 
     def one(job):
         si, k, mi, f = job
-        if cancel is not None and cancel():
-            raise InterruptedError("deformation cancelled")
+        check(cancel, "deformation")
         m = motions[mi]
         bones = np.asarray(KINECT_V1_BONES, np.int64) if m.joint_set == "kinect_v1" else np.zeros((0, 2), np.int64)
         mask = (m.joint_conf[f] > 0) & bool(m.valid[f])

@@ -37,6 +37,7 @@ import numpy as np
 
 from kinegraph.motion.align import Alignment
 from kinegraph.motion.bridges import add_bridges, add_shortcuts, bridge_half_width
+from kinegraph.motion.cancel import Cancel, Cancelled, check
 from kinegraph.motion.cloud_metrics import cloud_quality
 from kinegraph.motion.deform import SplicedClouds, deform_splices
 from kinegraph.motion.edit_checks import check_edits, loop_ends
@@ -52,7 +53,7 @@ from kinegraph.motion.splice import Splice, junction_ok, make_splice
 from kinegraph.motion.transitions import Transition, find_transitions, motion_ranges, pair_cost
 from kinegraph.motion.types import Motion
 
-__all__ = ["BuildCancelled", "GraphResult", "build_graph", "apply_edits", "FORMAT"]
+__all__ = ["Cancelled", "GraphResult", "build_graph", "apply_edits", "FORMAT"]
 
 GRAPH_FILE = "graph.json"
 SPLICES_FILE = "splices.npz"
@@ -60,11 +61,6 @@ SKELETONS_FILE = "skeletons.npz"
 CLOUDS_FILE = "spliced_clouds.npz"
 
 Progress = Callable[[str, float], None]
-Cancel = Callable[[], bool]
-
-
-class BuildCancelled(Exception):
-    """Raised by ``build_graph`` when its ``cancel()`` returned True."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -559,7 +555,8 @@ def build_graph(
         Called as work advances; stages "prepare", "loops", "transitions", "splices",
         "quality", "health", "done"; fraction in [0, 1] over the whole build.
     cancel : callable() -> bool, optional
-        Polled between steps; when it returns True the build raises ``BuildCancelled``.
+        Polled between steps and inside the long ones (the search, bridges, deformation); when it
+        returns True the build raises ``kinegraph.motion.cancel.Cancelled``.
 
     Returns
     -------
@@ -581,8 +578,7 @@ def build_graph(
     done = [0.0]
 
     def report(stage: str, frac: float) -> None:
-        if cancel is not None and cancel():
-            raise BuildCancelled(f"build cancelled during {stage}")
+        check(cancel, stage)
         if progress is not None:
             progress(stage, min(1.0, done[0] + weights.get(stage, 0.0) * frac))
 
@@ -689,6 +685,7 @@ def apply_edits(
     *,
     loops: Mapping[str, Sequence[int] | Mapping[str, int] | None] | None = None,
     transitions: Sequence[Mapping[str, Any]] | None = None,
+    cancel: Cancel | None = None,
 ) -> GraphResult:
     """Hand corrections: a new result in which only the changed edges are re-spliced.
 
@@ -703,6 +700,9 @@ def apply_edits(
         The complete new list of transitions, each ``{"from", "to", "from_frame", "to_frame"}``
         (graph.json semantics). Entries equal to an existing transition keep it, its cost and its
         splice; new or moved ones are measured and spliced. Omitted: transitions are unchanged.
+    cancel : callable() -> bool, optional
+        Polled between re-spliced edges and between deformed frames; when it returns True,
+        ``Cancelled`` is raised.
 
     Returns
     -------
@@ -727,6 +727,7 @@ def apply_edits(
         ref = accel_reference([m.joints for m in motions], [m.valid for m in motions], result.joint_masks)
     check_edits({mid: m.n_frames for mid, m in zip(result.ids, motions)}, n, loops=loops, transitions=transitions)
     for mid, spec in (loops or {}).items():
+        check(cancel, "re-splicing loops")
         i = result.index(mid)
         m = motions[i]
         if spec is None:
@@ -756,6 +757,7 @@ def apply_edits(
         existing = {(t.source, t.target, t.p, t.q): k for k, t in enumerate(result.transitions)}
         new_t, new_tsp, new_tq = [], [], []
         for j, spec in enumerate(transitions):
+            check(cancel, "re-splicing transitions")
             a, b = result.index(spec["from"]), result.index(spec["to"])
             p, q1 = int(spec["from_frame"]), int(spec["to_frame"])  # checked by check_edits above
             key = (a, b, p, q1 - 1)
@@ -786,7 +788,7 @@ def apply_edits(
             new_tq.append(_edge_quality(motions, sp, ref, mask))
     health = _health(list(result.ids), [m.n_frames for m in motions], new_loops, new_t, P, result.joint_masks)
     quality = _graph_quality(motions, result.ids, new_loops, new_t, new_lq, new_tq, health, P, ref)
-    new_clouds = _respliced_clouds(result, [x for x in new_lsp if x is not None] + list(new_tsp))
+    new_clouds = _respliced_clouds(result, [x for x in new_lsp if x is not None] + list(new_tsp), cancel)
     if new_clouds:  # cloud figures of the edited graph (edited edges' quality dicts are new ones)
         new_lq = [dict(q) if q is not None else None for q in new_lq]
         new_tq = [dict(q) for q in new_tq]
@@ -801,7 +803,7 @@ def apply_edits(
     )
 
 
-def _respliced_clouds(result: GraphResult, splices: list[Splice]) -> tuple[SplicedClouds | None, ...]:
+def _respliced_clouds(result: GraphResult, splices: list[Splice], cancel: Cancel | None = None) -> tuple[SplicedClouds | None, ...]:
     """Clouds for edited splices: unchanged splices keep theirs, changed ones are deformed anew
     when their motions have clouds (a loaded result has none: None). A graph built without any
     splice has no spliced clouds yet; its first hand-made splice is deformed all the same."""
@@ -813,5 +815,5 @@ def _respliced_clouds(result: GraphResult, splices: list[Splice]) -> tuple[Splic
         if s.key in old:
             out.append(old[s.key])
         else:
-            out.append(deform_splices(result.motions, [s], result.params.deform)[0])
+            out.append(deform_splices(result.motions, [s], result.params.deform, cancel=cancel)[0])
     return tuple(out)

@@ -32,6 +32,7 @@ import numpy as np
 from scipy.ndimage import minimum_filter
 
 from kinegraph.motion.activity import joint_speed
+from kinegraph.motion.cancel import check
 from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_bounded, alignment_from_pair, pair_alignment
 from kinegraph.motion.distance import dist_motion
 from kinegraph.motion.loops import Loop, splice_ready
@@ -373,7 +374,7 @@ def find_transitions(
     params : GraphParams
     progress : callable(fraction), optional
     cancel : callable() -> bool, optional
-        Checked between pairs; the caller raises.
+        Checked between pairs; ``Cancelled`` is raised when it returns True.
 
     Returns
     -------
@@ -387,8 +388,7 @@ def find_transitions(
     ranges = motion_ranges(joints, valid, loops, joint_masks, params, n)
     pairs = [(a, b) for a in range(M) for b in range(M) if a != b]
     for k, (a, b) in enumerate(pairs):
-        if cancel is not None and cancel():
-            return out
+        check(cancel, "the transition search")
         A, B = joints[a], joints[b]
         mask = joint_masks[a] & joint_masks[b]
         J_used = int(np.count_nonzero(mask))

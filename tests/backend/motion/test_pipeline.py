@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 
 from kinegraph.motion.align import fit_alignment
+from kinegraph.motion.cancel import Cancelled
 from kinegraph.motion.graph_json import check_graph_json
 from kinegraph.motion.playback import model_from_graph_json
 from kinegraph.motion.params import preset, with_overrides
-from kinegraph.motion.pipeline import BuildCancelled, GraphResult, apply_edits, build_graph
+from kinegraph.motion.pipeline import GraphResult, apply_edits, build_graph
+from kinegraph.motion.transitions import find_transitions
 from kinegraph.motion.synthetic import demo_motions
 
 
@@ -163,8 +165,11 @@ def test_progress_and_cancel(motions):
         calls.append(1)
         return len(calls) > 3
 
-    with pytest.raises(BuildCancelled):
+    with pytest.raises(Cancelled):
         build_graph(motions, preset("default"), cancel=cancel)
+    with pytest.raises(Cancelled, match="during"):  # the search's own check: no partial list handed on
+        find_transitions([m.joints for m in motions], [m.valid for m in motions], [m.valid for m in motions],
+                         [None] * len(motions), np.ones((len(motions), 20), bool), preset("default"), cancel=lambda: True)
 
 
 def test_bad_input_is_refused(motions):
@@ -219,6 +224,8 @@ def test_apply_edits_resplices_only_what_changed(result):
         assert new.transition_splices[k] is result.transition_splices[k + 1]
     assert len(new.transitions) == len(result.transitions) - 1
     assert result.loops[1] is lp  # the input result is unchanged
+    with pytest.raises(Cancelled, match="re-splicing"):  # hand edits stop on a cancel too
+        apply_edits(result, loops={"m2": (s, lp.end)}, cancel=lambda: True)
     # removing a loop and the quality/health are recomputed
     gone = apply_edits(result, loops={"m3": None})
     assert gone.loops[2] is None and any("m3 has no loop" in w for w in gone.health.warnings)
