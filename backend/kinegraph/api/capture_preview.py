@@ -36,28 +36,29 @@ def preview(_: Reader, c: CaptureDep, blobs: BlobsDep, settings: SettingsDep,
     return {"capture": status, "seq": last.seq, "frame": status["frames"] - 1, "joint_set": c.joint_set, **frame}
 
 
-@lru_cache(maxsize=64)
-def _cached_frame(path: str, size: int, points: int) -> tuple[bool, list, list]:
-    """(valid, joints, points) of a stored chunk's last frame, read by slices (the chunk was
-    checked when stored): a poll reads a few kB, never the whole chunk, and a repeated poll of the
-    same chunk reads nothing."""
+@lru_cache(maxsize=32)
+def _cached_frame(path: str, size: int, points: int) -> tuple[bool, np.ndarray, np.ndarray]:
+    """(valid, joints (J, 3), sampled cloud (n, 3)) of a stored chunk's last frame, read by slices
+    (the chunk was checked when stored): a poll reads a few kB, never the whole chunk, and a
+    repeated poll of the same chunk reads nothing. Arrays are cached (at most 600 kB an entry),
+    not their JSON lists."""
     with StoredNpz(path) as z:
         f = z.shape("joints")[0] - 1
-        joints = z.rows("joints", f, f + 1)[0]
+        joints = np.round(z.rows("joints", f, f + 1)[0].astype(np.float64), 4)
         if "valid" in z.members:
             valid = bool(z.rows("valid", f, f + 1)[0])
         else:
             valid = bool((z.rows("joint_conf", f, f + 1) > 0).any())
-        cloud: list[list[float]] = []
+        cloud = np.zeros((0, 3), np.float32)
         if points > 0 and "points" in z.members and "point_offsets" in z.members:
             a, b = (int(v) for v in z.rows("point_offsets", f, f + 2))
             if b > a:
                 idx = np.linspace(0, b - a - 1, num=min(points, b - a), dtype=np.int64)
-                cloud = np.round(z.rows("points", a, b)[idx].astype(np.float64), 4).tolist()
-    return valid, np.round(joints.astype(np.float64), 4).tolist(), cloud
+                cloud = z.rows("points", a, b)[idx].astype(np.float32)
+    return valid, joints, cloud
 
 
 def _last_frame(blobs, key: str, points: int) -> dict[str, Any]:
     path = blobs.path(key)
     valid, joints, cloud = _cached_frame(str(path), path.stat().st_size, points)
-    return {"valid": valid, "joints": joints, "points": cloud}
+    return {"valid": valid, "joints": joints.tolist(), "points": np.round(cloud.astype(np.float64), 4).tolist()}
