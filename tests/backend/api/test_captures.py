@@ -8,7 +8,6 @@ import numpy as np
 
 from factories import auth, chunk_bytes, open_capture, put_chunk, sha, swing
 from kinegraph.db.store import motion_digest
-from kinegraph.motion.io import load_npz
 
 
 def test_upload_in_any_order_then_finish_gives_the_same_motion(client):
@@ -80,7 +79,7 @@ def test_sha_header_is_case_insensitive_hex(client):
     cap = open_capture(client)
     data = chunk_bytes(swing(10), 0, 10)
     assert put_chunk(client, cap["id"], 0, data, digest=sha(data).upper()).status_code == 201
-    assert load_npz is not None
+    assert client.get(f"/api/v1/captures/{cap['id']}", headers=auth()).json()["received"] == [0]  # stored under its seq
 
 
 def test_open_accepts_nulls_for_optional_fields(client):

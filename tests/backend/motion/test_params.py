@@ -1,6 +1,7 @@
 """Parameters: presets, one-setting-away fixes, dotted overrides."""
 
 import dataclasses
+import json
 import math
 
 import pytest
@@ -81,7 +82,8 @@ def test_params_dict_round_trip_keeps_infinities():
         d = params_to_dict(p)
         assert d["loops"]["max_length_s"] in ("inf", 30.0)
         assert params_from_dict(d) == p
-    assert isinstance(GraphParams(), GraphParams)
+        assert params_from_dict(json.loads(json.dumps(d))) == p  # through real JSON ("inf" strings)
+    assert params_to_dict(GraphParams())["loops"]["max_length_s"] == "inf"  # an infinite default is written as "inf" too
 
 
 @pytest.mark.parametrize("override, words", [
