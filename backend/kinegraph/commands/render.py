@@ -28,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", default="640x480", choices=("640x480", "320x240"), help="Kinect v1 depth mode")
     p.add_argument("--seed", type=int, default=0, help="seed of noise, holes, downsampling and corruption")
     p.add_argument("--frames", type=int, default=900, help="frames per motion of --workload paper-4")
+    p.add_argument("--read", action="append", default=[], metavar="NAME=VALUE",
+                   help="a reader option for every MOTION, as for `kinegraph build` (e.g. unit_scale=cm, up=z, body=all)")
 
 
 def _outputs(out: Path, names: list[str]) -> list[Path]:
@@ -69,8 +71,15 @@ def run(args: argparse.Namespace) -> int:
             raise CLIError("no MOTION files given (or use --workload paper-4|demo)")
         cam = DepthCamera.kinect_v1(args.mode)
         motions = []
+        from kinegraph.commands.build import reader_options
+
+        opts = reader_options(args.read)
         for path in args.inputs:
-            for m in load_motions(path):
+            try:
+                read = load_motions(path, **opts)
+            except TypeError as exc:  # an option this file's format does not take
+                raise CLIError(f"{path}: {exc} (--read applies to every MOTION)") from None
+            for m in read:
                 if m.sensor == "mocap":  # world space (floor at y = 0, around z = 0): put it where a Kinect sees it
                     m = stage_before_camera(m)
                 m = render_motion(m.to_kinect_v1(), camera=cam, points_per_frame=args.points, seed=args.seed)

@@ -35,3 +35,15 @@ def test_bad_reader_options_are_clear_errors(tmp_path, capsys):
         err = capsys.readouterr().err
         assert rc == 2 and re.search(re.escape(message), err), err
         assert not (tmp_path / "x").exists()
+
+
+def test_render_takes_reader_options_too(tmp_path, capsys):
+    f = str(DATA / "bvhpython_mixamo_freebvh.bvh")  # the actor needs all 20 Kinect v1 joints: Mixamo has them
+    rc = main(["render", f, "-o", str(tmp_path / "r.npz"), "--points", "300", "--read", "unit_scale=cm", "--read", "up=y"])
+    assert rc == 0, capsys.readouterr().err
+    from kinegraph.motion.io import load_motion
+
+    m = load_motion(tmp_path / "r.npz")
+    assert m.n_frames == 20 and m.points is not None
+    rc = main(["render", f, "-o", str(tmp_path / "s.npz"), "--read", "body=1"])
+    assert rc == 2 and "format 'bvh' has no option body" in capsys.readouterr().err
