@@ -68,3 +68,40 @@ def test_a_file_whose_unit_cannot_be_told_names_the_option_and_where(client):
     assert r.status_code == 422 and "POST /motions?unit_scale=cm" in r.json()["detail"]
     assert stored(client) == 0
     assert post(client, "flat.bvh", flat, "?unit_scale=cm").status_code == 201
+
+
+def ntu_of(x1, extra_bodies=0):
+    """An NTU RGB+D .skeleton text of Kinect v1 joints (F, 20, 3) in the Kinect v2 layout, with
+    ``extra_bodies`` more people standing still 1 m apart each."""
+    import numpy as np
+
+    from kinegraph.motion.joints import KINECT_V1_NAMES, KINECT_V2_NAMES
+
+    alias = {"HipCenter": "SpineBase", "Spine": "SpineMid", "ShoulderCenter": "SpineShoulder"}
+    x2 = np.zeros((len(x1), 25, 3))
+    for k, n in enumerate(KINECT_V1_NAMES):
+        x2[:, KINECT_V2_NAMES.index(alias.get(n, n))] = x1[:, k]
+    out = [str(len(x1))]
+    for f in range(len(x1)):
+        bodies = [x2[f]] + [x2[0] + [1.0 + b, 0, 0] for b in range(extra_bodies)]
+        out.append(str(len(bodies)))
+        for b, x in enumerate(bodies):
+            out += [f"{7000 + b} 0 1 1 1 1 0 0.0 0.0 2", "25"]
+            out += [" ".join(f"{v:.6f}" for v in x[j]) + " 0 0 0 0 1 0 0 0 2" for j in range(25)]
+    return ("\n".join(out) + "\n").encode()
+
+
+def test_a_file_of_several_people_gives_the_main_actor_or_everyone(client):
+    from kinegraph.motion.io import load_motion
+
+    x1 = load_motion(DATA / "bvhpython_mocapbank.bvh").to_kinect_v1().joints[:30]
+    data = ntu_of(x1, extra_bodies=2)
+    r = post(client, "S001C001P001R001A050.skeleton", data)
+    assert r.status_code == 201, r.text
+    (row,) = r.json()
+    assert row["joint_set"] == "kinect_v2" and row["reading"]["body_id"] == "7000" and row["reading"]["bodies"] == 3
+    r = post(client, "S001C001P001R001A050.skeleton", data, "?body=all")
+    assert [m["name"] for m in r.json()] == [f"S001C001P001R001A050: body {k}" for k in range(3)]
+    r = post(client, "S001C001P001R001A050.skeleton", data, "?body=5")
+    assert r.status_code == 422 and "body: 5 asked for, but the file tracks 3 bodies" in r.json()["detail"]
+    assert stored(client) == 4
