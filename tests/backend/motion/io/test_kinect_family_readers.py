@@ -274,3 +274,13 @@ def test_options_a_format_does_not_take_are_refused_naming_them(take):
     data = azure_json([[(1, x)] for x in az_joints(x1[:5])], t[:5])
     with pytest.raises(TypeError, match="format 'azure_kinect' has no option unit_scale; its options: body"):
         load_motions_bytes(data, "a.json", unit_scale="cm")
+
+
+def test_other_json_and_near_miss_csv_are_unknown_formats_with_a_hint(take):
+    with pytest.raises(ReaderError, match=r"unknown format .*the name ends in '.json' but the content is not Azure Kinect body tracking JSON"):
+        load_motions_bytes(b'{"people": [{"pose_keypoints_2d": [1, 2, 0.9]}]}\n', "openpose.json")
+    x1, t = take
+    x2, st = v2_joints(x1[:5])
+    three = "\n".join(",".join([str(t[i])] + [f"{v:.4f}" for v in x2[i].ravel()]) for i in range(5)) + "\n"
+    with pytest.raises(ReaderError, match="unknown format \\(first line has 76 fields"):
+        load_motions_bytes(three.encode(), "no_states.csv")
