@@ -37,8 +37,8 @@ holds at least ``UP_DOMINANCE`` (0.8) of the sum's length, i.e. the body's axis 
 it; otherwise the file is taken as y up (the BVH convention) and the evidence says it was unclear.
 0.8 turns a z-up file whose figure leans 30° forward, and leaves a rest pose standing along y
 with a take lying along z (a tie: 2 against 1 + 1) unclear, hence y up.  Trunk and legs that
-agree on z against a y rest pose *and* lean towards it do outvote it: a file whose world is z up
-through a root rotation looks like that.  Option ``up`` settles any case.
+agree on z and also point away from the rest pose's y (y component below zero) do outvote it.
+Option ``up`` settles any case.
 """
 
 from __future__ import annotations
