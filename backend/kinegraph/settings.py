@@ -48,6 +48,7 @@ class Settings(BaseSettings):
     redis_url: str = "redis://127.0.0.1:6379/0"  # Celery broker/backend when job_runner=celery
     host: str = "127.0.0.1"  # bind address of `kinegraph serve` (0.0.0.0 to reach tablets)
     port: int = Field(8000, ge=1, le=65535)  # bind port of `kinegraph serve`
+    keep_alive_seconds: int = Field(20, ge=1, le=600)  # idle keep-alive connections are closed after this
     public_base_url: str = ""  # base of share links; empty -> http://<LAN address>:<port>
     cors_origins: list[str] = []  # origins allowed by CORS ("*" only in development)
     max_upload_bytes: int = Field(512 * 1024 * 1024, gt=0)  # largest request body accepted

@@ -153,5 +153,9 @@ def run(args: argparse.Namespace) -> int:
     print_links(settings, token)
     logging.getLogger("uvicorn.access").addFilter(RedactShareTokens())
     app = create_app(settings.model_copy(update={"migrate_on_start": False}))
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="info", proxy_headers=False)
+    # keep-alive: longer than clients' own idle timeouts (Node's fetch 4 s, httpx 5 s), so a client
+    # never reuses a connection the server is closing at that moment ("fetch failed: other side
+    # closed"); uvicorn's default is 5 s
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level="info", proxy_headers=False,
+                timeout_keep_alive=settings.keep_alive_seconds)
     return 0

@@ -10,6 +10,7 @@ import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { ART, REPO, TOKEN, launch, litShare, pixels, startServer, stopServer } from './serve.mjs';
+import { assertPageHeaders, watchCsp } from '../csp.mjs';
 
 const CHUNK_FRAMES = 15; // frames per uploaded chunk
 
@@ -30,8 +31,17 @@ after( async () => {
 
 } );
 
-/** Wire-format chunks (npz) of a swinging 20-joint figure with a small cloud, made by numpy. */
-function makeChunks( n ) {
+/**
+ * Wire-format chunks (npz) of a swinging 20-joint figure with a small cloud, made by numpy.
+ *
+ * In a child process awaited asynchronously: a spawnSync here blocked Node's event loop for as
+ * long as Python took to start and import numpy — seconds on a busy machine or a fresh clone —
+ * while the keep-alive connection of the fetch just before sat idle; past the server's keep-alive
+ * timeout the server closed it, but Node could not see that until its loop ran again, so the
+ * scripted agent's first heartbeat was written into the closed connection ("fetch failed: other
+ * side closed").
+ */
+async function makeChunks( n ) {
 
 	const code = `
 import io, sys, base64, json, numpy as np
@@ -51,13 +61,28 @@ for k in range(${ n }):
              points=pts, point_offsets=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64))
     out.append(base64.b64encode(buf.getvalue()).decode())
 print(json.dumps(out))`;
-	const py = spawnSync( join( REPO, '.venv/bin/python' ), [ '-c', code ], { maxBuffer: 1 << 26 } );
-	assert.equal( py.status, 0, String( py.stderr ) );
-	return JSON.parse( py.stdout ).map( ( b ) => Buffer.from( b, 'base64' ) );
+	const py = spawn( join( REPO, '.venv/bin/python' ), [ '-c', code ], { stdio: [ 'ignore', 'pipe', 'pipe' ] } );
+	let out = '', err = '';
+	py.stdout.on( 'data', ( d ) => ( out += d ) );
+	py.stderr.on( 'data', ( d ) => ( err += d ) );
+	const status = await new Promise( ( ok ) => py.once( 'close', ok ) );
+	assert.equal( status, 0, err );
+	return JSON.parse( out ).map( ( b ) => Buffer.from( b, 'base64' ) );
 
 }
 
-/** A capture agent speaking the kiosk protocol; uploads one chunk per heartbeat while recording. */
+/** Network failures (no HTTP answer) a request is retried after, as the real agent retries. */
+const RETRIES = 5;
+
+/**
+ * A capture agent speaking the kiosk protocol; uploads one chunk per heartbeat while recording.
+ *
+ * Like the real one (capture-agent/kinegraph_capture/kiosk.py) it survives the network: a request
+ * that gets no answer (the connection dropped) is sent again after a growing pause (every call of
+ * the protocol is idempotent: client_capture_id, chunk numbers, command ids), and a heartbeat that
+ * still fails is skipped; the loop never rejects. HTTP error answers are the server's, not the
+ * network's: they end the loop and are reported by the test (`agent.failure`).
+ */
 class ScriptedAgent {
 
 	constructor( base, token, chunks ) {
@@ -70,19 +95,38 @@ class ScriptedAgent {
 		this.seq = 0;
 		this.log = [];
 		this.stopped = false;
+		this.retried = []; // network failures that were retried (for the failure messages)
+		this.failure = null;
 
 	}
 
 	async call( method, path, body, headers = {} ) {
 
 		const raw = body instanceof Uint8Array;
-		const res = await fetch( this.base + '/api/v1' + path, {
-			method,
-			headers: { Authorization: `Bearer ${ this.token }`, ...( raw ? { 'Content-Type': 'application/octet-stream' } : body ? { 'Content-Type': 'application/json' } : {} ), ...headers },
-			body: raw ? body : body ? JSON.stringify( body ) : undefined,
-		} );
+		let res;
+		for ( let attempt = 0; ; attempt ++ ) {
+
+			try {
+
+				res = await fetch( this.base + '/api/v1' + path, {
+					method,
+					headers: { Authorization: `Bearer ${ this.token }`, ...( raw ? { 'Content-Type': 'application/octet-stream' } : body ? { 'Content-Type': 'application/json' } : {} ), ...headers },
+					body: raw ? body : body ? JSON.stringify( body ) : undefined,
+				} );
+				break;
+
+			} catch ( e ) {
+
+				this.retried.push( `${ method } ${ path }: ${ e.message } (${ e.cause?.message ?? e.cause ?? '' })` );
+				if ( attempt + 1 >= RETRIES || this.stopped ) throw e;
+				await new Promise( ( r ) => setTimeout( r, 200 * 2 ** attempt ) );
+
+			}
+
+		}
+
 		const text = await res.text();
-		if ( ! res.ok ) throw new Error( `${ method } ${ path }: ${ res.status } ${ text }` );
+		if ( ! res.ok ) throw Object.assign( new Error( `${ method } ${ path }: ${ res.status } ${ text }` ), { http: res.status } );
 		return text ? JSON.parse( text ) : null;
 
 	}
@@ -131,7 +175,23 @@ class ScriptedAgent {
 
 			while ( ! this.stopped ) {
 
-				await this.beat();
+				try {
+
+					await this.beat();
+
+				} catch ( e ) {
+
+					if ( e.http ) { // the server refused: a bug to report, not weather to ride out
+
+						this.failure = e.message;
+						return;
+
+					}
+
+					// the network still failed after the retries: skip this beat, as the real agent does
+
+				}
+
 				await new Promise( ( r ) => setTimeout( r, 300 ) );
 
 			}
@@ -149,15 +209,17 @@ test( 'the operator starts a named take at the kiosk from the editor, watches it
 
 	const admin = { Authorization: `Bearer ${ TOKEN }`, 'Content-Type': 'application/json' };
 	const tok = await ( await fetch( `${ server.base }/api/v1/tokens`, { method: 'POST', headers: admin, body: JSON.stringify( { name: 'kiosk 1', kind: 'agent' } ) } ) ).json();
-	const chunks = makeChunks( 4 );
+	const chunks = await makeChunks( 4 );
 	const agent = new ScriptedAgent( server.base, tok.token, chunks ).run();
 	const context = await browser.newContext( { viewport: { width: 1400, height: 1000 }, locale: 'ja-JP' } );
+	const csp = await watchCsp( context ); // the editor works under its Content-Security-Policy (issue 13)
 	const page = await context.newPage();
 	const errors = [];
 	page.on( 'pageerror', ( e ) => errors.push( e.message ) );
+	const why = () => `agent: failure ${ agent.failure }, retried ${ JSON.stringify( agent.retried ) }`;
 	try {
 
-		await page.goto( server.base + '/' );
+		await assertPageHeaders( await page.goto( server.base + '/' ) );
 		assert.equal( await page.textContent( '#sign-in-form button[type=submit]' ), 'サインイン', 'Japanese for a Japanese browser' );
 		await page.fill( '#token', TOKEN );
 		await page.click( '#sign-in-form button[type=submit]' );
@@ -190,12 +252,41 @@ test( 'the operator starts a named take at the kiosk from the editor, watches it
 		assert.ok( litShare( played ) > 0.002, 'cloud and skeleton drawn' );
 		await page.screenshot( { path: join( ART, '9-kiosk-stored.png' ) } );
 		assert.deepEqual( errors, [] );
+		assert.deepEqual( csp, [], 'no CSP violation in the editor (kiosk panel, live view)' );
+		assert.equal( agent.failure, null, why() );
+
+	} catch ( e ) {
+
+		throw new Error( `${ e.message }; ${ why() }`, { cause: e } );
 
 	} finally {
 
-		agent.stopped = true;
-		await agent.done.catch( () => {} );
+		agent.stopped = true; // the agent stops before the server does (after())
+		await agent.done;
 		await context.close();
+
+	}
+
+} );
+
+test( 'a keep-alive connection idle for 6 s while the client was busy is still usable (the server keeps idle connections longer than clients do)', { timeout: 60000 }, async () => {
+
+	// What made the scripted agent fail on a busy machine: the server closed a connection idle for
+	// 5 s while Node's event loop was blocked, and Node reused it as soon as the loop ran again. The
+	// server now keeps idle connections for KINEGRAPH_KEEP_ALIVE_SECONDS (20 s), longer than Node's
+	// fetch (4 s) and httpx (5 s) keep them, so the client always drops them first.
+	// (twice: on the server's old 5 s timeout the first round passed on a new connection, the second
+	// failed on the reused one: "other side closed")
+	const me = () => fetch( `${ server.base }/api/v1/tokens/me`, { headers: { Authorization: `Bearer ${ TOKEN }` } } );
+	for ( const round of [ 1, 2 ] ) {
+
+		const first = await me();
+		assert.equal( first.status, 200 );
+		await first.text();
+		spawnSync( 'sleep', [ '6' ] ); // the event loop blocked (as a synchronous child process blocks it), not a wait
+		const again = await me().catch( ( e ) => assert.fail( `round ${ round }: the reused connection was closed: ${ e.message } (${ e.cause?.message })` ) );
+		assert.equal( again.status, 200 );
+		await again.text();
 
 	}
 

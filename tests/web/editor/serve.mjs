@@ -60,10 +60,12 @@ export async function startServer() {
 
 		} catch { /* not up yet */ }
 
-		if ( Date.now() - t0 > 30000 ) {
+		// generous: on a busy machine (a fresh clone compiling its bytecode, other test runs) the
+		// server's imports and migrations alone took over 30 s
+		if ( Date.now() - t0 > 120000 ) {
 
 			await stopServer( server );
-			throw new Error( `kinegraph serve did not answer within 30 s: ${ log }` );
+			throw new Error( `kinegraph serve did not answer within 120 s: ${ log }` );
 
 		}
 
