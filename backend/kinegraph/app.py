@@ -79,12 +79,17 @@ def _safe_file(root: Path, rel: str) -> Path | None:
 
 def _mount_static(app: FastAPI, settings: Settings) -> None:
     @app.get("/healthz", include_in_schema=False)
-    def healthz():
-        """Liveness for load balancers and docker-compose: the database answers."""
+    async def healthz():
+        """Liveness for load balancers and docker-compose: the database answers.
+
+        Answered on the event loop with a connection pool of its own (one query at a time, so it
+        never waits for a connection): it stays fast while every worker thread and pooled
+        connection serves uploads and downloads (issue 13, case 6).
+        """
         from sqlalchemy import text
 
-        with app.state.session_factory() as s:
-            s.execute(text("SELECT 1"))
+        with app.state.health_engine.connect() as conn:
+            conn.execute(text("SELECT 1"))
         return {"status": "ok"}
 
     @app.get("/v/{path:path}", include_in_schema=False)
@@ -139,6 +144,7 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
         app.state.new_admin_token = new_admin
         engine = make_engine(settings.database_url)
         app.state.engine = engine
+        app.state.health_engine = make_engine(settings.database_url)
         app.state.session_factory = make_session_factory(engine)
         app.state.blobs = BlobStore(settings.blob_dir)
         app.state.blobs.sweep_temp(["versions", "motions", "captures"])
@@ -155,6 +161,7 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
         finally:
             app.state.runner.stop()
             engine.dispose()
+            app.state.health_engine.dispose()
 
     app = FastAPI(title="kinegraph", version="1", lifespan=lifespan, docs_url=None, redoc_url=None,
                   description="Turn depth-camera captures into interactive motion graphs. "

@@ -189,6 +189,10 @@ async def put_chunk(_: Uploader, c: CaptureDep, db: DbDep, blobs: BlobsDep, sett
     if declared is not None and declared.isdigit() and int(declared) > settings.max_chunk_bytes:
         raise ApiError(413, f"chunk body of {declared} bytes is over the chunk limit of {settings.max_chunk_bytes} "
                             f"bytes (KINEGRAPH_MAX_CHUNK_BYTES); send fewer frames per chunk")
+    # End the session's transaction before the body arrives: the connection the capture was read
+    # with goes back to the pool instead of being held while a slow client sends (twenty stalled
+    # bodies would otherwise hold every pooled connection). The capture is re-read after.
+    db.rollback()
     tmp, digest, size = await _spool(request, blobs, settings.max_chunk_bytes)
     try:
         # Parsing and storing a chunk is CPU and disk work: keep it off the event loop so heartbeats,

@@ -411,6 +411,32 @@ def test_case5_a_body_that_stalls_is_answered_408(clean):
     assert 1.0 < waited < 15, waited
 
 
+def test_case5_stalled_bodies_hold_no_database_connection(clean):
+    """Twenty chunk bodies that stall (more than the 15 pooled connections) leave the server
+    answering: /healthz and a request that reads the database answer at once, not after the
+    stalled bodies time out."""
+    s = clean
+    cid = _capture(s)
+    socks = []
+    try:
+        for _ in range(20):
+            sock = socket.create_connection(("127.0.0.1", s.port), timeout=20)
+            sock.sendall((f"PUT /api/v1/captures/{cid}/chunks/0 HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {ADMIN}\r\n"
+                          f"X-Chunk-SHA256: {'0' * 64}\r\nContent-Length: {2**20}\r\n\r\n0123").encode())
+            socks.append(sock)
+        time.sleep(0.2)
+        t0 = time.monotonic()
+        assert s.client.get("/healthz").status_code == 200
+        assert s.client.get(f"/api/v1/captures/{cid}").status_code == 200
+        waited = time.monotonic() - t0
+        assert waited < 0.7, f"answered after {waited:.2f} s: the stalled bodies hold the database"
+        answers = [_answer(sock) for sock in socks]
+        assert all(a.startswith("HTTP/1.1 408") for a in answers), answers[0][:100]
+    finally:
+        for sock in socks:
+            sock.close()
+
+
 # ------------------------------------------------------------------------------- case 6
 def _stored_motion(s: Served, frames: int, points_per_frame: int) -> dict:
     m = swing(frames, name="long")
