@@ -62,7 +62,8 @@ class Settings(BaseSettings):
     max_chunks_per_capture: int = Field(10_000, gt=0)  # sequence numbers 0..N-1 (2 h of one-second chunks + margin)
     max_decode_bytes: int = Field(768 * 1024 * 1024, gt=0)  # memory one request may decode a file into
     max_json_frames: int = Field(3_600, gt=0)  # frames per JSON frame download (more: pages, Link rel=next)
-    max_points_per_request: int = Field(2_000_000, gt=0)  # cloud points per frame download (npz or JSON)
+    max_points_per_request: int = Field(2_000_000, gt=0)  # cloud points per npz frame download
+    max_json_points: int = Field(200_000, gt=0)  # cloud points per JSON frame download (~12 MB of text)
     body_read_timeout_s: float = Field(30.0, gt=0)  # longest wait for the next piece of a request body (408)
     admin_token: SecretStr | None = None  # presets the admin token instead of generating one
     viewer_dir: Path = _REPO / "viewer"  # tablet viewer app served under /v/

@@ -136,8 +136,8 @@ def frames(_: Reader, row: MotionDep, blobs: BlobsDep, settings: SettingsDep,
            format: Literal["npz", "json"] = "npz", points: bool = Query(True, description="include the cloud")) -> Response:
     """Frames start..stop-1 as an npz (wire-format arrays) or JSON (skeleton; cloud in JSON only if asked).
 
-    One answer holds at most ``max_json_frames`` frames as JSON and ``max_points_per_request``
-    cloud points; a longer range is answered in pages: the answer ends where the limit is
+    One answer holds at most ``max_json_frames`` frames and ``max_json_points`` cloud points as
+    JSON, ``max_points_per_request`` cloud points as npz; a longer range is answered in pages: the answer ends where the limit is
     reached and names the next page in ``Link: <...>; rel="next"`` and
     ``X-Kinegraph-Next-Start`` (JSON also in ``next_start``). Answers are streamed from the
     stored file a block of frames at a time, never built whole in memory.
@@ -152,12 +152,14 @@ def frames(_: Reader, row: MotionDep, blobs: BlobsDep, settings: SettingsDep,
     nxt = None
     if format == "json" and stop - start > settings.max_json_frames:
         stop = nxt = start + settings.max_json_frames
-    if offs is not None and int(offs[stop] - offs[start]) > settings.max_points_per_request:
-        last = int(np.searchsorted(offs, offs[start] + settings.max_points_per_request, side="right")) - 1
+    cap, cap_name = ((settings.max_json_points, "KINEGRAPH_MAX_JSON_POINTS") if format == "json"
+                     else (settings.max_points_per_request, "KINEGRAPH_MAX_POINTS_PER_REQUEST"))
+    if offs is not None and int(offs[stop] - offs[start]) > cap:
+        last = int(np.searchsorted(offs, offs[start] + cap, side="right")) - 1
         if last <= start:
             raise ApiError(413, f"frame {start} alone holds {int(offs[start + 1] - offs[start])} cloud points, more than "
-                                f"the {settings.max_points_per_request} one answer holds (KINEGRAPH_MAX_POINTS_PER_REQUEST); "
-                                f"ask with points=false")
+                                f"the {cap} one {format} answer holds ({cap_name}); ask with points=false"
+                                f"{' or format=npz' if format == 'json' else ''}")
         stop = nxt = last
     headers = {}
     if nxt is not None:

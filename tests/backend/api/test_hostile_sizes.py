@@ -56,7 +56,8 @@ class Served:
         exe = str(Path(sys.executable).with_name("kinegraph"))
         env = {**os.environ, "KINEGRAPH_ADMIN_TOKEN": ADMIN, "KINEGRAPH_PUBLIC_BASE_URL": self.base,
                "KINEGRAPH_BODY_READ_TIMEOUT_S": "1.5", "KINEGRAPH_MAX_JSON_FRAMES": "500",
-               "KINEGRAPH_MAX_POINTS_PER_REQUEST": "20000", "KINEGRAPH_MAX_CHUNKS_PER_CAPTURE": "1000",
+               "KINEGRAPH_MAX_POINTS_PER_REQUEST": "20000", "KINEGRAPH_MAX_JSON_POINTS": "800",
+               "KINEGRAPH_MAX_CHUNKS_PER_CAPTURE": "1000",
                "TMPDIR": str(self.tmp)}
         self.log = open(root / "server.log", "wb")
         self.proc = subprocess.Popen([exe, "serve", "--host", "127.0.0.1", "--port", str(self.port), "--data",
@@ -462,11 +463,16 @@ def test_case6_json_frames_come_in_pages_and_healthz_stays_fast(served):
         r, grew = s.peak_growth_mb(lambda: s.client.get(f"/api/v1/motions/{mid}/frames", params={"format": "json"}))
         assert r.status_code == 200
         page = r.json()
-        # a page of at most max_json_frames (500 here) frames and max_points_per_request points
-        assert page["start"] == 0 and page["stop"] == 500 and page["next_start"] == 500
-        assert len(page["joints"]) == 500 and len(page["points"]) == 1000 and page["point_offsets"][-1] == 1000
-        assert r.headers["x-kinegraph-next-start"] == "500" and 'rel="next"' in r.headers["link"]
+        # a page of at most max_json_points (800 here: 400 frames of 2 points) ...
+        assert page["start"] == 0 and page["stop"] == 400 and page["next_start"] == 400
+        assert len(page["joints"]) == 400 and len(page["points"]) == 800 and page["point_offsets"][-1] == 800
+        assert r.headers["x-kinegraph-next-start"] == "400" and 'rel="next"' in r.headers["link"]
         assert grew < BOUND_MB, f"{grew:.0f} MB"
+        # ... and max_json_frames (500 here) frames; the next page follows on
+        r = s.client.get(f"/api/v1/motions/{mid}/frames", params={"format": "json", "points": "false", "start": 400})
+        page = r.json()
+        assert (page["start"], page["stop"], page["next_start"], len(page["joints"])) == (400, 900, 900, 500)
+        assert np.allclose(page["joints"], swing(20_000).joints[400:900])
         # the cloud caps a page: 20,000 points at 2 a frame is 10,000 frames of npz
         r = s.client.get(f"/api/v1/motions/{mid}/frames", params={"start": 100})
         z = np.load(io.BytesIO(r.content))
