@@ -16,6 +16,7 @@ from sqlalchemy import select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import object_session
 from starlette.concurrency import run_in_threadpool
+from starlette.requests import ClientDisconnect
 
 from fastapi.responses import JSONResponse
 
@@ -223,6 +224,9 @@ async def _spool(request: Request, blobs: BlobsDep, limit: int) -> tuple[PathTyp
                                         f"(KINEGRAPH_MAX_CHUNK_BYTES); send fewer frames per chunk")
                 h.update(part)
                 f.write(part)
+    except ClientDisconnect:
+        tmp.unlink(missing_ok=True)
+        raise ApiError(400, f"the client went away after {size} bytes of the chunk; send it again") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

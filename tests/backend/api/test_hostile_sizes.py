@@ -410,6 +410,14 @@ def test_case5_a_body_that_stalls_is_answered_408(clean):
     assert answer.startswith("HTTP/1.1 408"), answer[:200]
     assert "stopped arriving" in answer and "after 10 bytes" in answer
     assert 1.0 < waited < 15, waited
+    # the same for a motion upload (a multipart body)
+    with socket.create_connection(("127.0.0.1", s.port), timeout=20) as sock:
+        sock.sendall((f"POST /api/v1/motions HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer {ADMIN}\r\n"
+                      f"Content-Type: multipart/form-data; boundary=XyZ\r\nContent-Length: {100 * 2**20}\r\n\r\n"
+                      f"--XyZ\r\nContent-Disposition: form-data; name=\"file\"; filename=\"a.npz\"\r\n\r\nPK").encode())
+        answer = _answer(sock)
+    assert answer.startswith("HTTP/1.1 408"), answer[:200]
+    assert "stopped arriving" in answer
 
 
 def test_case5_stalled_bodies_hold_no_database_connection(clean):
