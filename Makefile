@@ -30,10 +30,10 @@ system:
 
 python: $(VENV)/.installed
 
-$(VENV)/.installed: backend/pyproject.toml backend/requirements.txt capture-agent/pyproject.toml capture-agent/requirements.txt
+$(VENV)/.installed: backend/pyproject.toml backend/requirements.txt backend/requirements-dev.txt capture-agent/pyproject.toml capture-agent/requirements.txt
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
-	$(PIP) install -q -r backend/requirements.txt -r capture-agent/requirements.txt
+	$(PIP) install -q -r backend/requirements-dev.txt -r capture-agent/requirements.txt
 	$(PIP) install -q -e backend -e capture-agent
 	touch $@
 

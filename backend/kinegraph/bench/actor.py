@@ -61,7 +61,11 @@ def _open3d_depth(prims, rays, H, W):
 
 
 def run(quick: bool) -> dict:
-    import open3d as o3d
+    try:
+        import open3d as o3d
+    except ImportError as exc:  # the reference is a development tool, not in the server image
+        raise SystemExit("the actor benchmark measures against Open3D's ray caster: pip install -r backend/requirements-dev.txt "
+                         f"(open3d-cpu; on Debian also apt-get install libusb-1.0-0) ({exc})") from None
 
     from kinegraph.motion.actor import Body, RenderParams, pose_body, rechain, render_depth, render_frame
     from kinegraph.motion.camera import DepthCamera
