@@ -512,7 +512,8 @@ def _window_sums(C: np.ndarray, N: int) -> np.ndarray:
     W = np.zeros(F)
     for k in range(1 - N, N + 1):
         lo_f, hi_f = max(0, -k), min(F, F - k)
-        W[lo_f:hi_f] += s[lo_f + k : hi_f + k]
+        if hi_f > lo_f:  # a shift of N or more frames past a short motion's end adds nothing
+            W[lo_f:hi_f] += s[lo_f + k : hi_f + k]
     return W
 
 

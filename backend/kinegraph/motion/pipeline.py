@@ -434,6 +434,19 @@ def _prepare(motions: Sequence[Motion], fps: float) -> list[Motion]:
     return out
 
 
+def _check_lengths(prepared: Sequence[Motion], ids: Sequence[str], params: GraphParams) -> None:
+    """Refuse a motion too short for any edge: a junction needs the DistMotion window (2N frames)
+    and the splice's 2n + 1 frames on each side of it, so such a motion could only be an island."""
+    need = 2 * params.window + 2 * (2 * params.splice.n + 1)
+    for mid, m in zip(ids, prepared):
+        if m.n_frames < need:
+            raise ValueError(
+                f"motion {mid} ({m.name!r}) has {m.n_frames} frames at {params.fps:g} fps; a motion needs at least {need} "
+                f"({need / params.fps:.2f} s: the DistMotion window of 2N = {2 * params.window} frames and "
+                f"2n + 1 = {2 * params.splice.n + 1} splice frames on each side) to join the graph: "
+                "leave it out or record a longer take")
+
+
 def _check_ids(ids: Sequence[str] | None, M: int) -> tuple[str, ...]:
     if ids is None:
         return tuple(f"m{i + 1}" for i in range(M))
@@ -589,6 +602,7 @@ def build_graph(
     t0 = time.perf_counter()
     report("prepare", 0.0)
     prepared = _prepare(motions, params.fps)
+    _check_lengths(prepared, ids_t, params)
     finish("prepare", t0)
     # clouds (fitting.py): skeletons that do not fit their clouds are repaired; frames still
     # above the threshold are no loop/transition candidates

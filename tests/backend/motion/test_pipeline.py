@@ -12,6 +12,7 @@ from kinegraph.motion.playback import model_from_graph_json
 from kinegraph.motion.params import preset, with_overrides
 from kinegraph.motion.pipeline import GraphResult, apply_edits, build_graph
 from kinegraph.motion.transitions import find_transitions
+from kinegraph.motion.types import Motion
 from kinegraph.motion.synthetic import demo_motions
 
 
@@ -286,3 +287,25 @@ def test_edited_transition_gets_a_floor_alignment(motions):
     assert t.alignment is not None and abs(t.alignment.translation[0] + 0.4) < 0.05
     assert t.cost < 0.05 * 20  # same standing pose once aligned
     assert new.loops[1] is lb
+
+
+def test_a_motion_too_short_for_any_edge_is_refused_by_name_and_one_just_long_enough_builds(motions):
+    P = preset("default")
+    need = 2 * P.window + 2 * (2 * P.splice.n + 1)
+    long, m = motions[0], motions[1]
+    short = Motion.from_joints(m.joints[: need - 1], m.fps, name="blink", joint_set=m.joint_set)
+    just = Motion.from_joints(m.joints[:need], m.fps, name="just", joint_set=m.joint_set)
+    with pytest.raises(ValueError, match=rf"m2 \('blink'\) has {need - 1} frames.*at least {need}.*leave it out"):
+        build_graph([long, short], P)
+    r = build_graph([long, just], P)  # the short motion's windows are cut at its ends, nothing breaks
+    assert len(r.motions) == 2
+
+
+def test_window_sums_of_a_motion_shorter_than_the_window():
+    from kinegraph.motion.align import _window_sums
+
+    for F in (1, 2, 3, 7, 12):
+        C = np.random.default_rng(F).normal(size=(F, 4))
+        s = C.sum(axis=1)
+        ref = np.array([s[max(0, f + 1 - 5) : min(F, f + 6)].sum() for f in range(F)])
+        np.testing.assert_allclose(_window_sums(C, 5), ref)
