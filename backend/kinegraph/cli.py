@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from kinegraph.commands import CLIError
+
 #: command name -> module path
 COMMANDS: dict[str, str] = {
     "build": "kinegraph.commands.build",
@@ -20,10 +22,6 @@ COMMANDS: dict[str, str] = {
     "render": "kinegraph.commands.render",
     "worker": "kinegraph.commands.worker",
 }
-
-
-class CLIError(Exception):
-    """A user error: printed as ``kinegraph: error: ...`` with exit status 2."""
 
 
 def _available() -> dict[str, object]:

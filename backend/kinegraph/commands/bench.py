@@ -7,7 +7,7 @@ import importlib
 import inspect
 
 from kinegraph.bench import BENCHMARKS
-from kinegraph.cli import CLIError
+from kinegraph.commands import CLIError
 
 HELP = "run benchmarks; each prints one line 'NAME: key=value ...'"
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from kinegraph.cli import CLIError
+from kinegraph.commands import CLIError
 from kinegraph.motion.params import GraphParams, PRESETS, preset, with_overrides
 
 HELP = "build the motion graph of recordings into DIR/graph.json (+ spliced frames)"

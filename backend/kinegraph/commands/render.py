@@ -12,7 +12,7 @@ import argparse
 import time
 from pathlib import Path
 
-from kinegraph.cli import CLIError
+from kinegraph.commands import CLIError
 
 HELP = "render Kinect-like point clouds for skeleton motions (or write the paper-4 / demo workload) as .npz"
 

@@ -38,115 +38,12 @@ from scipy.spatial import cKDTree
 
 from kinegraph.motion.cancel import check
 from kinegraph.motion.joints import KINECT_V1_BONES
+from kinegraph.motion.params import DeformParams
 
 __all__ = [
     "DeformParams", "DeformReport", "SplicedClouds", "embedded_deform", "skeleton_handles", "edge_distortion",
     "deform_frame_cloud", "deform_splices",
 ]
-
-
-@dataclass(frozen=True)
-class DeformParams:
-    """Knobs of Embedded Deformation.
-
-    Sumner, Schmid and Pauly's (2007) values, which the defaults keep: ``point_neighbors`` = 4
-    (each point follows its k = 4 nearest nodes, d_max the distance to the 5th) and the weights
-    ``w_rot``, ``w_reg``, ``w_con`` = 1, 10, 100.  Sumner et al. also use Euclidean neighbours
-    (``skeleton_aware=False``) and minimise with Gauss-Newton to convergence.  The rest is ours:
-    ``n_nodes``, ``node_neighbors``, ``damping``, ``bone_samples`` (Sumner et al.'s handles are
-    picked by the user), ``sample_points``, the distortion measure and the stopping rules.  The
-    product's defaults depart from Sumner in two places: ``skeleton_aware=True`` and
-    ``iterations=3`` (at most three Gauss-Newton iterations, so a frame whose handles move far
-    stops short of the minimum).  The ``paper`` preset (``params.preset("paper")``) runs plain
-    Sumner to convergence: ``skeleton_aware=False, iterations=10000, tolerance=0,
-    step_tolerance=1e-6, newton_below=0.01``.  See docs/clouds.md "Two variants".
-
-    Attributes
-    ----------
-    enabled : bool
-        Deform the clouds of spliced frames at all (``deform_splices``; off: spliced frames show
-        the captured clouds they replace).
-    n_nodes : int
-        Deformation-graph nodes, farthest-point samples of the cloud.
-    node_neighbors : int
-        Nearest nodes each node is tied to by E_reg.
-    point_neighbors : int
-        Nearest nodes each point and handle follows (Sumner: k = 4).
-    w_rot, w_reg, w_con : float
-        Energy weights (Sumner: 1, 10, 100).
-    iterations : int
-        Most Gauss-Newton iterations (linear solves, a rejected and re-damped step included).
-    tolerance : float
-        Stop when an iteration lowers the energy by less than this fraction (0 = only when it
-        does not lower it at all).
-    step_tolerance : float
-        Stop when an undamped step moves no point and no handle by more than this (metres; an
-        upper bound, ``DeformReport.last_step``); 0 = off.  A step that would raise the energy
-        while moving nothing by more than this is rounding noise at the minimum, and stops too.
-    newton_below : float
-        Once a Gauss-Newton step moves no point by more than this (metres), add the second-order
-        terms of E_rot that Gauss-Newton drops: exact Newton steps, damped and checked like the
-        Gauss-Newton ones, to the same minimum.  Gauss-Newton converges only linearly where
-        E_rot stays large at the minimum (handles that ask for stretch: the maps cannot all be
-        rotations), on real frames sometimes over thousands of iterations; Newton finishes in
-        a few.  0 = Gauss-Newton throughout.
-    damping : float
-        Tiny Levenberg damping of the normal equations, so parts of the graph no handle
-        reaches stay where they are instead of making the system singular.
-    bone_samples : int
-        Handles placed along each bone between its joints (``skeleton_handles``).
-    sample_points : int
-        At most this many points (even stride) are used to sample the nodes; 0 = all.
-    distortion_points : int
-        Points (even stride) whose k-NN edges measure the edge-length distortion; 0 = skip.
-    distortion_neighbors : int
-        k of those k-NN edges.
-    skeleton_aware : bool
-        When the source skeleton is given, label every point, node and handle with its nearest
-        bone and let a point follow, and a node be tied to, only nodes on the same or an
-        adjacent bone (sharing a joint).  Plain Euclidean neighbours (Sumner et al.) glue an arm
-        hanging beside the torso, or two legs, together so that one drags the other.
-    """
-
-    enabled: bool = True  # deform the clouds of spliced frames (paper: yes)
-    n_nodes: int = 100  # deformation-graph nodes (~100-300)
-    node_neighbors: int = 6  # E_reg neighbours per node
-    point_neighbors: int = 4  # nodes blended per point (Sumner: 4)
-    w_rot: float = 1.0  # rotation-likeness weight (Sumner: 1)
-    w_reg: float = 10.0  # neighbour-consistency weight (Sumner: 10)
-    w_con: float = 100.0  # handle weight (Sumner: 100)
-    iterations: int = 3  # most Gauss-Newton iterations (product: 3; Sumner: until converged, see docs/clouds.md)
-    tolerance: float = 1e-3  # stop at this relative energy decrease
-    step_tolerance: float = 0.0  # stop when a step moves no point more than this, metres (0 = off)
-    newton_below: float = 0.0  # exact Newton steps once a step moves no point more than this, metres (0 = never)
-    damping: float = 1e-6  # Levenberg damping (keeps unreached parts still)
-    bone_samples: int = 3  # handles per bone besides its joints
-    sample_points: int = 5000  # points used for node sampling, 0 = all
-    distortion_points: int = 1000  # points measuring edge-length distortion, 0 = skip
-    distortion_neighbors: int = 6  # k-NN edges per measured point
-    skeleton_aware: bool = True  # blend/tie only nodes on the same or adjacent bones (Sumner: False)
-
-    def __post_init__(self) -> None:
-        if self.n_nodes < 2:
-            raise ValueError(f"DeformParams.n_nodes must be at least 2, got {self.n_nodes}")
-        if self.node_neighbors < 1 or self.point_neighbors < 1:
-            raise ValueError("DeformParams.node_neighbors and point_neighbors must be at least 1")
-        for name in ("w_rot", "w_reg", "w_con"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"DeformParams.{name} must be a finite weight >= 0, got {v}")
-        if self.w_con <= 0:
-            raise ValueError("DeformParams.w_con must be > 0, or the handles pull nothing")
-        if self.iterations < 1:
-            raise ValueError(f"DeformParams.iterations must be at least 1, got {self.iterations}")
-        if self.bone_samples < 0 or self.sample_points < 0 or self.distortion_points < 0:
-            raise ValueError("DeformParams.bone_samples, sample_points and distortion_points must be >= 0")
-        if self.distortion_neighbors < 1:
-            raise ValueError(f"DeformParams.distortion_neighbors must be at least 1, got {self.distortion_neighbors}")
-        for name in ("tolerance", "damping", "step_tolerance", "newton_below"):  # NaN or a negative value would make Gauss-Newton meaningless
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"DeformParams.{name} must be a finite number >= 0, got {v}")
 
 
 @dataclass(frozen=True)

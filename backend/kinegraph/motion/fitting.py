@@ -28,6 +28,7 @@ import numba
 import numpy as np
 
 from kinegraph.motion.joints import KINECT_V1_BONES
+from kinegraph.motion.params import DISTANCES, RepairParams
 from kinegraph.motion.types import Motion
 
 __all__ = [
@@ -41,102 +42,6 @@ __all__ = [
     "bones_for",
 ]
 
-DISTANCES = ("joint", "bone")
-ALIGNS = ("raw", "root")
-MODES = ("absolute", "relative")
-
-
-@dataclass(frozen=True)
-class RepairParams:
-    """Knobs of the cloud/skeleton repair; defaults are the paper's method.
-
-    Attributes
-    ----------
-    enabled : bool
-        Run repair and exclusion at all (fit errors are still measured when off).
-    threshold : float
-        Fit error in metres above which a frame is suspect, and above which it is excluded after
-        repair (paper: 0.1 m), when ``threshold_mode="absolute"``.
-    threshold_mode : {"absolute", "relative"}
-        "absolute" (paper): ``threshold`` metres for every motion.  "relative": ``relative_factor``
-        times the motion's median fit error, because the fit error of a correct skeleton depends
-        on body size, sensor and cloud coverage (about 0.11-0.15 m with nearest joints on the
-        synthetic actor and on real MSR Action3D depth, so 0.1 m flags every frame there).
-    relative_factor : float
-        Multiple of the median fit error above which a frame is suspect ("relative").
-    relative_window : int
-        Frames of the running median the "relative" threshold follows (0: the whole motion's
-        median).  The fit error of a correct skeleton changes with the pose (raised arms put more
-        surface far from the bones); a wrong skeleton is an outlier against its neighbours.
-    min_improvement : float
-        An exemplar replaces a skeleton only when it lowers the fit error by at least this
-        fraction (paper: 0, any improvement).  Stops a correct skeleton whose pose fits a little
-        worse being swapped for another frame's pose that fits a little better.
-    temporal_gap : int
-        Also offer, for a run of at most this many suspect frames between two good frames, the
-        linear interpolation of the good frames' skeletons as a candidate (0: off, the paper).
-        An exemplar is another moment's pose, a few centimetres off even when it fits; the
-        interpolation keeps the motion continuous across short glitches.
-    temporal_tolerance : float
-        The interpolation is taken unless the best exemplar fits better by more than this
-        fraction.
-    distance : {"joint", "bone"}
-        Point-to-skeleton distance: nearest joint (paper) or nearest bone segment.
-    exemplar_align : {"raw", "root"}
-        Use exemplar skeletons where they were captured (paper) or translated so their root joint
-        lies on the suspect frame's root joint.
-    fit_points : int
-        Points per frame (even stride) used for fit errors; 0 = every point (exact).
-    coarse_points : int
-        Random points per suspect frame used to rank all exemplars (coarse stage).
-    fine_candidates : int
-        Best exemplars of the coarse stage re-scored on ``fit_points`` points (fine stage).
-    root_joint : int
-        Index of the root joint used by ``exemplar_align="root"`` (Kinect v1 HipCenter = 0).
-    seed : int
-        Seed of the coarse stage's random point subsets (results are reproducible).
-    """
-
-    enabled: bool = True  # run repair + exclusion (paper: yes)
-    threshold: float = 0.1  # m; suspect / exclusion fit error (paper: 0.1 m)
-    threshold_mode: str = "absolute"  # "absolute" (paper) or "relative" to the motion's median
-    relative_factor: float = 1.15  # suspect above this multiple of the median fit ("relative")
-    relative_window: int = 0  # frames of the running median for "relative" (0 = whole motion)
-    min_improvement: float = 0.0  # least relative fit gain for a replacement (paper: 0)
-    temporal_gap: int = 0  # longest run of suspect frames bridged by interpolation (paper: 0 = off)
-    temporal_tolerance: float = 0.02  # interpolation wins unless an exemplar fits this much better
-    distance: str = "joint"  # "joint" (paper) or "bone" segments
-    exemplar_align: str = "raw"  # "raw" (paper) or "root"-translated exemplars
-    fit_points: int = 4096  # points per frame for fit errors, 0 = all (exact)
-    coarse_points: int = 64  # random points ranking every exemplar
-    fine_candidates: int = 8  # exemplars re-scored with fit_points points
-    root_joint: int = 0  # root for "root" alignment (Kinect v1 HipCenter)
-    seed: int = 0  # seed of the coarse subsets
-
-    def __post_init__(self) -> None:
-        if self.distance not in DISTANCES:
-            raise ValueError(f"RepairParams.distance must be one of {DISTANCES}, got {self.distance!r}")
-        if self.threshold_mode not in MODES:
-            raise ValueError(f"RepairParams.threshold_mode must be one of {MODES}, got {self.threshold_mode!r}")
-        if not (np.isfinite(self.relative_factor) and self.relative_factor > 1.0):
-            raise ValueError(f"RepairParams.relative_factor must be a number > 1, got {self.relative_factor}")
-        if self.relative_window < 0:
-            raise ValueError(f"RepairParams.relative_window must be >= 0 frames (0 = whole motion), got {self.relative_window}")
-        if self.temporal_gap < 0 or not (np.isfinite(self.temporal_tolerance) and self.temporal_tolerance >= 0):
-            raise ValueError(f"RepairParams.temporal_gap and temporal_tolerance must be finite and >= 0, "
-                             f"got {self.temporal_gap} and {self.temporal_tolerance}")
-        if not 0.0 <= self.min_improvement < 1.0:
-            raise ValueError(f"RepairParams.min_improvement must be in [0, 1), got {self.min_improvement}")
-        if self.exemplar_align not in ALIGNS:
-            raise ValueError(f"RepairParams.exemplar_align must be one of {ALIGNS}, got {self.exemplar_align!r}")
-        if not (np.isfinite(self.threshold) and self.threshold > 0):
-            raise ValueError(f"RepairParams.threshold must be a positive distance in metres, got {self.threshold}")
-        if self.fit_points < 0:
-            raise ValueError(f"RepairParams.fit_points must be >= 0 (0 = all points), got {self.fit_points}")
-        if self.coarse_points < 1 or self.fine_candidates < 1:
-            raise ValueError("RepairParams.coarse_points and fine_candidates must be at least 1")
-        if self.root_joint < 0:
-            raise ValueError(f"RepairParams.root_joint must be a joint index >= 0, got {self.root_joint}")
 
 
 @dataclass(frozen=True, eq=False)
