@@ -53,10 +53,13 @@ def _assert_server_has_exactly(server: LocalServer, take) -> None:
 
 def test_record_with_live_upload_arrives_byte_identical(server, tmp_path):
     out = finish_ok(run_agent(["record", "--source", "synthetic", "--seconds", "2", "--countdown", "0",
-                          "--name", "arm raise", "--chunk-frames", "15"], tmp_path, server))
+                          "--name", "arm raise", "--chunk-frames", "5"], tmp_path, server))
     assert "uploaded: motion" in out
     (take,) = Spool(tmp_path).takes()
-    assert take.manifest["frames"] >= 15 and take.manifest["last_seq"] >= 0
+    # how many frames two real-time seconds give depends on the machine's load (12 seen on a busy
+    # one): the take is whatever was recorded, in chunks of 5 and a last partial one
+    frames = take.manifest["frames"]
+    assert frames >= 1 and take.manifest["last_seq"] == (frames - 1) // 5
     _assert_server_has_exactly(server, take)
 
 
