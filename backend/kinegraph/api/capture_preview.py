@@ -16,7 +16,7 @@ from fastapi import APIRouter, Query
 from kinegraph.api.captures import CaptureDep, public
 from kinegraph.api.deps import BlobsDep, SettingsDep
 from kinegraph.db.store import StoredNpz
-from kinegraph.auth import Reader
+from kinegraph.api.auth import Reader
 
 router = APIRouter(prefix="/captures", tags=["captures"])
 
@@ -36,6 +36,10 @@ def preview(_: Reader, c: CaptureDep, blobs: BlobsDep, settings: SettingsDep,
     return {"capture": status, "seq": last.seq, "frame": status["frames"] - 1, "joint_set": c.joint_set, **frame}
 
 
+#: points read at a time when sampling the last frame's cloud (768 kB)
+_BLOCK = 65_536
+
+
 @lru_cache(maxsize=32)
 def _cached_frame(path: str, size: int, points: int) -> tuple[bool, np.ndarray, np.ndarray]:
     """(valid, joints (J, 3), sampled cloud (n, 3)) of a stored chunk's last frame, read by slices
@@ -53,8 +57,10 @@ def _cached_frame(path: str, size: int, points: int) -> tuple[bool, np.ndarray, 
         if points > 0 and "points" in z.members and "point_offsets" in z.members:
             a, b = (int(v) for v in z.rows("point_offsets", f, f + 2))
             if b > a:
-                idx = np.linspace(0, b - a - 1, num=min(points, b - a), dtype=np.int64)
-                cloud = z.rows("points", a, b)[idx].astype(np.float32)
+                idx = np.linspace(a, b - 1, num=min(points, b - a), dtype=np.int64)
+                # the sampled points, read a block at a time: a frame of 2,000,000 points is never held
+                cloud = np.concatenate([z.rows("points", i, min(b, i + _BLOCK))[idx[(idx >= i) & (idx < i + _BLOCK)] - i]
+                                        for i in range(a, b, _BLOCK)]).astype(np.float32)
     return valid, joints, cloud
 
 

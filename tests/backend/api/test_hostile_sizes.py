@@ -6,7 +6,7 @@ the case is about memory, that the server's peak resident memory grew by less th
 
 Peak memory is the served process's ``VmHWM`` (/proc/<pid>/status), reset before each request by
 writing 5 to /proc/<pid>/clear_refs, so each figure is that request's own peak over the resident
-size just before it. ``test_the_memory_probe_sees_a_real_allocation`` shows the probe measures:
+size just before it (after the same request once unmeasured, so one-time imports do not count). ``test_the_memory_probe_sees_a_real_allocation`` shows the probe measures:
 a legitimate upload of about 100 MB grows it by well over ``BOUND``.
 """
 
@@ -91,8 +91,14 @@ class Served:
                 return int(line.split()[1]) * 1024
         raise KeyError(key)
 
-    def peak_growth_mb(self, fn):
-        """(result of fn(), the server's peak resident memory during it over its size before, MB)."""
+    def peak_growth_mb(self, fn, warm: bool = True):
+        """(result of fn(), the server's peak resident memory during it over its size before, MB).
+
+        With ``warm``, ``fn`` runs once unmeasured first, so what is measured is the request's own
+        memory, not modules imported the first time such a file is read (the depth-PNG reader
+        imports 60 MB of code once)."""
+        if warm:
+            fn()
         with open(f"/proc/{self.proc.pid}/clear_refs", "w") as f:
             f.write("5")
         before = self._status("VmRSS")
@@ -225,7 +231,7 @@ def test_case1_live_preview_reads_only_the_last_frame(clean):
         def poll():
             return [s.client.get(f"/api/v1/captures/{cid}/preview", params={"points": 2000}) for _ in range(5)]
 
-        answers, grew = s.peak_growth_mb(poll)
+        answers, grew = s.peak_growth_mb(poll, warm=False)
         assert all(a.status_code == 200 for a in answers)
         assert len(answers[-1].json()["points"]) == 2000 and answers[-1].json()["valid"] is True
         assert grew < 15, f"five previews took {grew:.0f} MB"
@@ -593,7 +599,7 @@ def test_the_memory_probe_sees_a_real_allocation(served):
 
     buf = io.BytesIO()
     save_npz(m, buf)
-    r, grew = s.peak_growth_mb(lambda: _upload(s, "cloudy.npz", buf.getvalue()))
+    r, grew = s.peak_growth_mb(lambda: _upload(s, "cloudy.npz", buf.getvalue()), warm=False)
     assert r.status_code == 201, r.text
     assert grew > 2 * BOUND_MB, f"a 96 MB cloud grew the server by only {grew:.0f} MB: the probe does not measure"
     assert s.client.delete(f"/api/v1/motions/{r.json()[0]['id']}").status_code == 204
