@@ -20,12 +20,12 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from kinegraph.api import api_router
 from kinegraph.api.errors import install_error_handlers
 from kinegraph.api.limits import BodyLimitMiddleware
-from kinegraph.auth import ensure_admin
+from kinegraph.api.auth import ensure_admin
 from kinegraph.blobs import BlobStore
 from kinegraph.db.chunk_cleanup import sweep_finished_chunks
 from kinegraph.db.session import make_engine, make_session_factory, migrate, session_scope
 from kinegraph.db.store import sweep_orphan_versions
-from kinegraph.docs_ui import install_docs
+from kinegraph.api.docs_ui import install_docs
 from kinegraph.jobs.context import JobContext
 from kinegraph.security_headers import SecurityHeadersMiddleware, html_page
 from kinegraph.settings import Settings, get_settings

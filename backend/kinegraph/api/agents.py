@@ -16,7 +16,7 @@ from fastapi import APIRouter, Depends
 from sqlalchemy import or_, select
 
 from kinegraph.api.deps import ApiError, DbDep, get_or_404
-from kinegraph.auth import Editor, Reader, Uploader
+from kinegraph.api.auth import Editor, Reader, Uploader
 from kinegraph.db.models import Agent, AgentCommand, aware, utcnow
 from kinegraph.db.schemas import (AgentHeartbeat, AgentPublic, CommandCreate, CommandPublic, CommandResult,
                                   HeartbeatAnswer)

@@ -11,7 +11,7 @@ from sqlalchemy import select
 
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, get_or_404
 from kinegraph.api.packages import graph_file, package_file
-from kinegraph.auth import Editor, Reader
+from kinegraph.api.auth import Editor, Reader
 from kinegraph.db.models import Animation, GraphVersion, MotionRow
 from kinegraph.db.schemas import AnimationCreate, AnimationPublic, AnimationUpdate, EditsIn, JobPublic, VersionPublic
 from kinegraph.db.store import read_graph_json

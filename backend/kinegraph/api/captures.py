@@ -22,7 +22,7 @@ from fastapi.responses import JSONResponse
 
 from kinegraph.api.chunk_format import parse_chunk
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, not_found
-from kinegraph.auth import CurrentUser, Principal, Reader, Uploader
+from kinegraph.api.auth import CurrentUser, Principal, Reader, Uploader
 from kinegraph.db.chunk_cleanup import remove_chunk_files
 from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, CaptureChunk, Job, new_id
@@ -172,7 +172,7 @@ def _already_stored(db: DbDep, capture_id: str, seq: int, digest: str) -> bool:
 
 
 @router.put("/{capture_id}/chunks/{seq}", status_code=201, responses={200: {"description": "already stored"},
-                                                                      409: {}, 400: {}, 413: {}, 422: {}})
+                                                                      409: {}, 400: {}, 408: {}, 413: {}, 422: {}})
 async def put_chunk(_: Uploader, c: CaptureDep, db: DbDep, blobs: BlobsDep, settings: SettingsDep, request: Request,
                     response: Response, seq: int = Path(ge=0, le=1_000_000_000),
                     x_chunk_sha256: str = Header(description="SHA-256 of the body, 64 hex digits")) -> dict:

@@ -18,7 +18,7 @@ from fastapi import APIRouter, Query
 
 from kinegraph.api.animations import VersionDep
 from kinegraph.api.deps import ApiError, BlobsDep
-from kinegraph.auth import Reader
+from kinegraph.api.auth import Reader
 from kinegraph.db.store import read_graph_json
 
 router = APIRouter(prefix="/animations", tags=["animations"])

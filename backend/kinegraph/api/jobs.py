@@ -14,7 +14,7 @@ from starlette.concurrency import run_in_threadpool
 from sqlalchemy import select
 
 from kinegraph.api.deps import ApiError, DbDep, SettingsDep, get_or_404
-from kinegraph.auth import Editor, Reader, bearer_token, hash_token
+from kinegraph.api.auth import Editor, Reader, bearer_token, hash_token
 from kinegraph.db.models import ApiToken, Job
 from kinegraph.db.schemas import JobPublic
 from kinegraph.jobs.rows import request_cancel

@@ -15,7 +15,7 @@ from sqlalchemy import func, select
 from starlette.concurrency import run_in_threadpool
 
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, SettingsDep, get_or_404
-from kinegraph.auth import Editor, Reader
+from kinegraph.api.auth import Editor, Reader
 from kinegraph.db.models import Animation, MotionRow
 from kinegraph.db.schemas import MotionList, MotionPublic, MotionUpdate
 from kinegraph.db.store import StoredNpz, store_motion

@@ -6,7 +6,7 @@ from typing import Any
 
 from fastapi import APIRouter
 
-from kinegraph.auth import Reader
+from kinegraph.api.auth import Reader
 
 router = APIRouter(prefix="/presets", tags=["animations"])
 

@@ -11,7 +11,7 @@ from fastapi.responses import Response
 from sqlalchemy import select
 
 from kinegraph.api.deps import ApiError, DbDep, SettingsDep, get_or_404
-from kinegraph.auth import Editor, Reader, new_share_token
+from kinegraph.api.auth import Editor, Reader, new_share_token
 from kinegraph.db.models import Animation, Share, utcnow
 from kinegraph.db.schemas import ShareCreate, SharePublic
 from kinegraph.settings import Settings

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Depends
 from sqlalchemy import select
 
 from kinegraph.api.deps import DbDep, get_or_404
-from kinegraph.auth import Admin, CurrentUser, create_token
+from kinegraph.api.auth import Admin, CurrentUser, create_token
 from kinegraph.db.models import ApiToken, utcnow
 from kinegraph.db.schemas import TokenCreate, TokenCreated, TokenPublic
 
