@@ -19,6 +19,22 @@ ADMIN = "test-admin-token-0123456789abcdef"
 PG_BASE = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 
 
+class Deferred:
+    """A job runner that only records submitted jobs, so a test sees the 202 state and runs them itself."""
+
+    def __init__(self) -> None:
+        self.submitted: list[str] = []
+
+    def start(self) -> None:
+        pass
+
+    def submit(self, job_id: str) -> None:
+        self.submitted.append(job_id)
+
+    def stop(self) -> None:
+        pass
+
+
 def service_up(host: str, port: int) -> bool:
     try:
         with socket.create_connection((host, port), timeout=1):

@@ -10,24 +10,8 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import auth, chunk_bytes, make_settings, open_capture, sha, swing
+from factories import Deferred, auth, chunk_bytes, make_settings, open_capture, sha, swing
 from kinegraph.db.capture_assembly import ChunkRef
-
-
-class Deferred:
-    """A runner that only records submitted jobs, so a test sees the 202 state and runs them itself."""
-
-    def __init__(self) -> None:
-        self.submitted: list[str] = []
-
-    def start(self) -> None:
-        pass
-
-    def submit(self, job_id: str) -> None:
-        self.submitted.append(job_id)
-
-    def stop(self) -> None:
-        pass
 
 
 @pytest.fixture

@@ -9,23 +9,7 @@ import time
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import auth, make_settings, swing, upload_motion
-
-
-class Deferred:
-    """A runner that only records submitted jobs, so the test runs them itself (inline)."""
-
-    def __init__(self) -> None:
-        self.submitted: list[str] = []
-
-    def start(self) -> None:
-        pass
-
-    def submit(self, job_id: str) -> None:
-        self.submitted.append(job_id)
-
-    def stop(self) -> None:
-        pass
+from factories import Deferred, auth, make_settings, swing, upload_motion
 
 
 @pytest.fixture
