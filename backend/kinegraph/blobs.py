@@ -20,7 +20,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 
-def _fsync_dir(path: Path) -> None:
+def fsync_dir(path: Path) -> None:
+    """Make a folder's new or renamed entries durable (where the platform allows; best effort)."""
     try:
         fd = os.open(path, os.O_RDONLY)
     except OSError:
@@ -66,7 +67,7 @@ class BlobStore:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
             raise
-        _fsync_dir(dest.parent)
+        fsync_dir(dest.parent)
         return key
 
     def temp_path(self, key: str) -> Path:
@@ -87,7 +88,7 @@ class BlobStore:
         with open(src, "rb") as f:
             os.fsync(f.fileno())
         os.replace(src, dest)
-        _fsync_dir(dest.parent)
+        fsync_dir(dest.parent)
         return key
 
     def put_content(self, data: bytes, prefix: str = "content") -> str:
@@ -113,13 +114,13 @@ class BlobStore:
                 for name in files:
                     with open(os.path.join(dirpath, name), "rb") as f:
                         os.fsync(f.fileno())
-                _fsync_dir(Path(dirpath))
+                fsync_dir(Path(dirpath))
             old = None
             if dest.exists():
                 old = dest.parent / f".old-{uuid.uuid4().hex}"
                 os.replace(dest, old)
             os.replace(tmp, dest)
-            _fsync_dir(dest.parent)
+            fsync_dir(dest.parent)
             if old is not None:
                 shutil.rmtree(old, ignore_errors=True)
         except BaseException:

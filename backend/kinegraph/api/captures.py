@@ -20,7 +20,7 @@ from starlette.requests import ClientDisconnect
 
 from fastapi.responses import JSONResponse
 
-from kinegraph.api.chunk_format import parse_chunk
+from kinegraph.motion.io.chunk_format import parse_chunk
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, not_found
 from kinegraph.api.auth import CurrentUser, Principal, Reader, Uploader
 from kinegraph.db.chunk_cleanup import remove_chunk_files

@@ -75,7 +75,7 @@ def _child(mode: str, root: str, refs_json: str) -> dict:
     """Join the chunks one way; runs in a fresh process (see ``run``)."""
     import resource
 
-    from kinegraph.api.chunk_format import join_chunks, parse_chunk  # imported before measuring, both ways
+    from kinegraph.motion.io.chunk_format import join_chunks, parse_chunk  # imported before measuring, both ways
 
     from kinegraph.blobs import BlobStore
     from kinegraph.db.capture_assembly import CaptureHeader, ChunkRef, assemble_motion

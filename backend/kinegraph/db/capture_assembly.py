@@ -24,8 +24,9 @@ from typing import Any, BinaryIO, Callable, Sequence
 
 import numpy as np
 
-from kinegraph.blobs import BlobStore, _fsync_dir
+from kinegraph.blobs import BlobStore, fsync_dir
 from kinegraph.db.store import hash_array
+from kinegraph.motion.io.chunk_format import ChunkError, parse_chunk
 from kinegraph.motion.types import Motion
 
 #: bytes copied per read when streaming cloud members (bounds the copy buffers)
@@ -131,9 +132,6 @@ def assemble_motion(
         (422) timestamps decrease from one chunk to the next, only some chunks carry a cloud or
         colours, or a chunk no longer matches its row; nothing is stored then.
     """
-    # chunk_format is plain numpy, but importing it through kinegraph.api at module level would cycle
-    from kinegraph.api.chunk_format import ChunkError, parse_chunk
-
     if not chunks:
         raise ValueError("a motion needs at least one chunk; upload chunk 0 first")
     n_joints = len(header.joint_names)
@@ -248,7 +246,7 @@ def assemble_motion(
                 hash_array(h, "colors", None)
         size = tmp.stat().st_size
         os.replace(tmp, dest)
-        _fsync_dir(dest.parent)
+        fsync_dir(dest.parent)
     except BaseException:
         for p in (tmp, colors_tmp):
             if p is not None:

@@ -17,7 +17,7 @@ from typing import Any
 
 from sqlalchemy import update
 
-from kinegraph.api.chunk_format import ChunkError
+from kinegraph.motion.io.chunk_format import ChunkError
 from kinegraph.db.chunk_cleanup import remove_chunk_files
 from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, Job, MotionRow, utcnow

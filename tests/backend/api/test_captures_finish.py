@@ -253,7 +253,7 @@ def _peak(blobs, refs, key: str) -> int:
 
 def test_joining_holds_one_chunk_at_a_time_not_the_whole_cloud(tmp_path):
     """Peak Python/numpy allocation while joining does not grow with the number of chunks."""
-    from kinegraph.api.chunk_format import join_chunks, parse_chunk
+    from kinegraph.motion.io.chunk_format import join_chunks, parse_chunk
     from kinegraph.blobs import BlobStore
     from kinegraph.motion.io import load_npz
 

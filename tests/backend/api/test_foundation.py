@@ -109,7 +109,7 @@ def test_frame_ranges_and_chunk_joins_never_change_their_inputs():
     import numpy as np
 
     from factories import chunk_bytes, swing
-    from kinegraph.api.chunk_format import join_chunks, parse_chunk
+    from kinegraph.motion.io.chunk_format import join_chunks, parse_chunk
     from kinegraph.db.store import frame_arrays
 
     m = swing(40, cloud=True)
