@@ -17,7 +17,8 @@ from sqlalchemy import or_, select
 
 from kinegraph.api.deps import ApiError, DbDep, get_or_404
 from kinegraph.api.auth import Editor, Reader, Uploader
-from kinegraph.db.models import Agent, AgentCommand, aware, utcnow
+from kinegraph.api.captures import may_use
+from kinegraph.db.models import Agent, AgentCommand, Capture, aware, utcnow
 from kinegraph.db.schemas import (AgentHeartbeat, AgentPublic, CommandCreate, CommandPublic, CommandResult,
                                   HeartbeatAnswer)
 
@@ -94,6 +95,10 @@ def result(user: Uploader, command_id: str, body: CommandResult, db: DbDep) -> A
     agent = db.get(Agent, c.agent_id) if c else None
     if c is None or agent is None or agent.token_id != user.token_id:
         raise ApiError(404, f"no command {command_id!r} for this agent")
+    if body.capture_id is not None:  # a take this agent opened, never another agent's
+        cap = db.get(Capture, body.capture_id)
+        if cap is None or not may_use(user, cap):
+            raise ApiError(422, f"capture_id {body.capture_id!r} is not a capture this agent opened")
     if c.status not in ("done", "failed"):
         c.status, c.finished_at = body.status, utcnow()
         c.result = body.model_dump(exclude={"status"}, exclude_none=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from datetime import timedelta
 
-from factories import auth, new_token
+from factories import auth, new_token, open_capture
 
 
 def _beat(client, tok, state="idle", **info):
@@ -25,9 +25,15 @@ def test_operator_starts_and_stops_a_take_through_heartbeats(client):
     cmds = _beat(client, tok)["commands"]
     assert [(c["action"], c["args"]) for c in cmds] == [("start", {"name": "arm raise"})]
     assert _beat(client, tok, state="recording")["commands"] == []  # delivered once
-    res = client.post(f"/api/v1/agents/commands/{cmds[0]['id']}/result", json={"status": "done", "capture_id": "c1"},
-                      headers=auth(tok))
-    assert res.status_code == 200 and res.json()["status"] == "done" and res.json()["result"] == {"capture_id": "c1"}
+    url = f"/api/v1/agents/commands/{cmds[0]['id']}/result"
+    theirs = open_capture(client, new_token(client, "agent", "kiosk 2"), client_capture_id="x")["id"]
+    for bad in ("nope", theirs):  # an unknown capture, or another agent's: refused, the command stays open
+        r = client.post(url, json={"status": "done", "capture_id": bad}, headers=auth(tok))
+        assert r.status_code == 422 and "not a capture this agent opened" in r.json()["detail"], r.text
+    assert client.get(f"/api/v1/agents/{aid}/commands", headers=auth()).json()[0]["status"] != "done"
+    mine = open_capture(client, tok, client_capture_id=cmds[0]["id"])["id"]
+    res = client.post(url, json={"status": "done", "capture_id": mine}, headers=auth(tok))
+    assert res.status_code == 200 and res.json()["status"] == "done" and res.json()["result"] == {"capture_id": mine}
     listed = client.get(f"/api/v1/agents/{aid}/commands", headers=auth()).json()
     assert listed[0]["status"] == "done"
 
