@@ -75,9 +75,13 @@ def test_editor_starts_and_stops_a_take_with_a_live_preview(server, tmp_path):
     assert _wait("stop result", lambda: _result(server, aid, stop))["result"]["capture_id"] == capture_id
     cap = _wait("the finished capture", lambda: (lambda c: c if c["status"] == "finished" else None)(
         _get(server, f"/captures/{capture_id}")))
-    (take,) = Spool(tmp_path).takes()
+    # the server finishes the capture before the agent hears so and writes it into its spool
+    take = _wait("the agent's record of the upload", lambda: next((t for t in Spool(tmp_path).takes()
+                                                                   if t.manifest.get("uploaded")), None))
+    assert len(Spool(tmp_path).takes()) == 1
     m = take.manifest
-    assert m["uploaded"] and m["motion_id"] == cap["motion_id"] and cap["frames"] == m["frames"] >= 10
+    assert m["motion_id"] == cap["motion_id"], (m, cap)
+    assert cap["frames"] == m["frames"] >= 10, (m, cap)
     r = httpx.get(f"{server.url}/api/v1/motions/{cap['motion_id']}/frames", headers=server.admin_headers, timeout=30)
     got = np.load(io.BytesIO(r.content), allow_pickle=False)
     want = np.concatenate([decode_chunk(take.read_chunk(e.seq))["joints"] for e in take.entries()])
