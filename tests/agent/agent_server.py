@@ -67,3 +67,32 @@ def finish_ok(p: subprocess.Popen, timeout: float = 90) -> str:
     return out + err
 
 
+
+
+def motion_frames(server: LocalServer, motion_id: str) -> dict:
+    """A stored motion's arrays as ``GET /motions/{id}/frames`` gives them, following its pages
+    (an answer ends at ``max_points_per_request`` cloud points and names the next start)."""
+    import io
+
+    import httpx
+    import numpy as np
+
+    parts, start = [], 0
+    while start is not None:
+        r = httpx.get(f"{server.url}/api/v1/motions/{motion_id}/frames", params={"start": start},
+                      headers=server.admin_headers, timeout=60)
+        r.raise_for_status()
+        with np.load(io.BytesIO(r.content), allow_pickle=False) as z:
+            parts.append({k: z[k] for k in z.files})
+        nxt = r.headers.get("X-Kinegraph-Next-Start")
+        start = int(nxt) if nxt is not None else None
+    out = {k: np.concatenate([p[k] for p in parts]) for k in ("timestamps_us", "joints", "joint_conf", "valid")
+           if k in parts[0]}
+    for k in ("points", "colors"):
+        if k in parts[0]:
+            out[k] = np.concatenate([p[k] for p in parts])
+    if "point_offsets" in parts[0]:
+        sizes = np.concatenate([np.diff(p["point_offsets"]) for p in parts])
+        out["point_offsets"] = np.concatenate([[0], np.cumsum(sizes)]).astype(parts[0]["point_offsets"].dtype)
+    out["pages"] = len(parts)
+    return out

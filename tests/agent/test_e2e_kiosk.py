@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import os
 import signal
 import time
@@ -11,7 +10,7 @@ import httpx
 import numpy as np
 import pytest
 
-from agent_server import finish_ok, no_leftover_agents, run_agent, server  # noqa: F401  (fixtures)
+from agent_server import finish_ok, motion_frames, no_leftover_agents, run_agent, server  # noqa: F401  (fixtures)
 from kinegraph_capture.chunks import decode_chunk
 from kinegraph_capture.spool import Spool
 
@@ -82,8 +81,7 @@ def test_editor_starts_and_stops_a_take_with_a_live_preview(server, tmp_path):
     m = take.manifest
     assert m["motion_id"] == cap["motion_id"], (m, cap)
     assert cap["frames"] == m["frames"] >= 10, (m, cap)
-    r = httpx.get(f"{server.url}/api/v1/motions/{cap['motion_id']}/frames", headers=server.admin_headers, timeout=30)
-    got = np.load(io.BytesIO(r.content), allow_pickle=False)
+    got = motion_frames(server, cap["motion_id"])  # a long take's cloud comes in pages
     want = np.concatenate([decode_chunk(take.read_chunk(e.seq))["joints"] for e in take.entries()])
     assert got["joints"].tobytes() == want.tobytes()
     # A command redelivered after a crash gets its stored answer, not a second take.

@@ -6,7 +6,6 @@ arrives byte-identical and nothing is duplicated.
 
 from __future__ import annotations
 
-import io
 import os
 import signal
 import subprocess
@@ -18,7 +17,7 @@ import httpx
 import numpy as np
 import pytest
 
-from agent_server import finish_ok, run_agent, no_leftover_agents, server  # noqa: F401  (fixtures)
+from agent_server import finish_ok, motion_frames, no_leftover_agents, run_agent, server  # noqa: F401  (fixtures)
 from kinegraph_capture.chunks import decode_chunk
 from kinegraph_capture.localserver import LocalServer
 from kinegraph_capture.spool import Spool
@@ -42,9 +41,7 @@ def _assert_server_has_exactly(server: LocalServer, take) -> None:
     n = m["last_seq"] + 1
     assert cap["status"] == "finished" and cap["received"] == list(range(n)) and cap["missing"] == []
     assert cap["frames"] == m["frames"]                                   # nothing twice, nothing lost
-    r = httpx.get(f"{server.url}/api/v1/motions/{m['motion_id']}/frames", headers=h, timeout=60)
-    r.raise_for_status()
-    got = np.load(io.BytesIO(r.content), allow_pickle=False)
+    got = motion_frames(server, m["motion_id"])  # a long take's cloud comes in pages
     want = _spooled(take)
     for k in ("timestamps_us", "joints", "joint_conf", "points", "point_offsets"):
         assert got[k].shape == want[k].shape, k
