@@ -190,6 +190,38 @@ def _aligned_kernel(A, va, B, vb, N, mask, rows, cols, ia, ib, out, ang, tx, tz)
             tz[r, c] = tj
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _floor_transform(sc, sd, n, mai, maj, mbi, mbj):  # pragma: no cover - numba
+    """The rotation about the vertical (cos, sin) and the floor translation (ti, tj) that map B's
+    window onto A's least-squares (Kovar et al.), from the window's sums: ``sc``, ``sd`` the
+    uncentred cross terms sum(b_i a_j - b_j a_i), sum(b_i a_i + b_j a_j) over its ``n`` points,
+    ``ma*``, ``mb*`` the means. Inlined, so it compiles under each caller's flags."""
+    cr = sc - n * (mbi * maj - mbj * mai)  # centred sums: sum (b - mb)(a - ma) = sum b a - n mb ma
+    dt = sd - n * (mbi * mai + mbj * maj)
+    th = np.arctan2(cr, dt)
+    cs = np.cos(th)
+    sn = np.sin(th)
+    return cs, sn, mai - (cs * mbi - sn * mbj), maj - (sn * mbi + cs * mbj)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _window_distance(Ai, Aj, Au, p, Bi, Bj, Bu, q, N, cs, sn, ti, tj, cap):  # pragma: no cover - numba
+    """Sum over the window p+1-N..p+N (and q's) of the joint distances after moving B by the
+    transform; stops after the first frame whose running sum exceeds ``cap`` (``np.inf``: never)."""
+    tot = 0.0
+    for w in range(1 - N, N + 1):
+        for jj in range(Ai.shape[1]):
+            bi = Bi[q + w, jj]
+            bj = Bj[q + w, jj]
+            ddi = Ai[p + w, jj] - (cs * bi - sn * bj + ti)
+            ddj = Aj[p + w, jj] - (sn * bi + cs * bj + tj)
+            du = Au[p + w, jj] - Bu[q + w, jj]
+            tot += np.sqrt(ddi * ddi + ddj * ddj + du * du)
+        if tot > cap:
+            break
+    return tot
+
+
 @numba.njit(cache=True, nogil=True, parallel=True)
 def _aligned_band_kernel(Ci, Cj, Cu, Wi, Wj, bad, N, lo, hi, chunks, out):  # pragma: no cover - numba
     # Ci, Cj: floor coordinates of the used joints (F, J'); Cu: the vertical one; Wi, Wj: their
@@ -241,24 +273,8 @@ def _aligned_band_kernel(Ci, Cj, Cu, Wi, Wj, bad, N, lo, hi, chunks, out):  # pr
                 for t in range(p - p0, p - p0 + 2 * N):
                     sc += pc[t]
                     sd += pd[t]
-                # centred sums: sum (b - mb)(a - ma) = sum b a - n mb ma
-                cr = sc - n * (mbi * maj - mbj * mai)
-                dt = sd - n * (mbi * mai + mbj * maj)
-                th = np.arctan2(cr, dt)
-                cs = np.cos(th)
-                sn = np.sin(th)
-                ti = mai - (cs * mbi - sn * mbj)
-                tj = maj - (sn * mbi + cs * mbj)
-                tot = 0.0
-                for k in range(1 - N, N + 1):
-                    for jj in range(J):
-                        bi = Ci[q + k, jj]
-                        bj = Cj[q + k, jj]
-                        di = Ci[p + k, jj] - (cs * bi - sn * bj + ti)
-                        dj = Cj[p + k, jj] - (sn * bi + cs * bj + tj)
-                        du = Cu[p + k, jj] - Cu[q + k, jj]
-                        tot += np.sqrt(di * di + dj * dj + du * du)
-                out[p, l] = tot / (2 * N)
+                cs, sn, ti, tj = _floor_transform(sc, sd, n, mai, maj, mbi, mbj)
+                out[p, l] = _window_distance(Ci, Cj, Cu, p, Ci, Cj, Cu, q, N, cs, sn, ti, tj, np.inf) / (2 * N)
 
 
 #: Rows per work item of the aligned band (the products of a lag are shared by 2N rows).
@@ -481,26 +497,10 @@ def _aligned_rect_kernel(Ai, Aj, Au, Bi, Bj, Bu, SA, SB, inv_c, WAi, WAj, WBi, W
             maj = WAj[p] / n
             mbi = WBi[q] / n
             mbj = WBj[q] / n
-            cr = sc - n * (mbi * maj - mbj * mai)
-            dt = sd - n * (mbi * mai + mbj * maj)
-            th = np.arctan2(cr, dt)
-            cs = np.cos(th)
-            sn = np.sin(th)
-            ti = mai - (cs * mbi - sn * mbj)
-            tj = maj - (sn * mbi + cs * mbj)
-            tot = 0.0
+            cs, sn, ti, tj = _floor_transform(sc, sd, n, mai, maj, mbi, mbj)
             cap = limit * (2 * N)
-            for k in range(1 - N, N + 1):
-                for jj in range(J):
-                    bi = Bi[q + k, jj]
-                    bj = Bj[q + k, jj]
-                    ddi = Ai[p + k, jj] - (cs * bi - sn * bj + ti)
-                    ddj = Aj[p + k, jj] - (sn * bi + cs * bj + tj)
-                    du = Au[p + k, jj] - Bu[q + k, jj]
-                    tot += np.sqrt(ddi * ddi + ddj * ddj + du * du)
-                if tot > cap:  # already above the limit: leave it unevaluated (+inf)
-                    break
-            if tot > cap:
+            tot = _window_distance(Ai, Aj, Au, p, Bi, Bj, Bu, q, N, cs, sn, ti, tj, cap)
+            if tot > cap:  # already above the limit: leave it unevaluated (+inf)
                 continue
             out[r, c] = tot / (2 * N)
 
@@ -653,23 +653,8 @@ def _aligned_pairs_kernel(Ai, Aj, Au, Bi, Bj, Bu, N, P, Q, out):  # pragma: no c
         maj /= n
         mbi /= n
         mbj /= n
-        cr = sc - n * (mbi * maj - mbj * mai)
-        dt = sd - n * (mbi * mai + mbj * maj)
-        th = np.arctan2(cr, dt)
-        cs = np.cos(th)
-        sn = np.sin(th)
-        ti = mai - (cs * mbi - sn * mbj)
-        tj = maj - (sn * mbi + cs * mbj)
-        tot = 0.0
-        for w in range(1 - N, N + 1):
-            for jj in range(J):
-                bi = Bi[q + w, jj]
-                bj = Bj[q + w, jj]
-                ddi = Ai[p + w, jj] - (cs * bi - sn * bj + ti)
-                ddj = Aj[p + w, jj] - (sn * bi + cs * bj + tj)
-                du = Au[p + w, jj] - Bu[q + w, jj]
-                tot += np.sqrt(ddi * ddi + ddj * ddj + du * du)
-        out[k] = tot / (2 * N)
+        cs, sn, ti, tj = _floor_transform(sc, sd, n, mai, maj, mbi, mbj)
+        out[k] = _window_distance(Ai, Aj, Au, p, Bi, Bj, Bu, q, N, cs, sn, ti, tj, np.inf) / (2 * N)
 
 
 def aligned_dist_motion_pairs(A: np.ndarray, B: np.ndarray, N: int, joint_mask: np.ndarray, P: np.ndarray, Q: np.ndarray,
