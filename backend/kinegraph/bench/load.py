@@ -12,57 +12,22 @@ from __future__ import annotations
 import asyncio
 import hashlib
 import io
-import os
-import signal
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from kinegraph.bench.served import free_port, start_server, stop_server
+
 DESCRIPTION = "50 concurrent viewers fetching a package while a capture uploads (loopback)"
 ADMIN = "load-bench-admin-token-0123456789"
 
 
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
-def _start(data: Path, port: int, demo: bool) -> subprocess.Popen:
-    import httpx
-
-    exe = str(Path(sys.executable).with_name("kinegraph"))
-    env = {**os.environ, "KINEGRAPH_ADMIN_TOKEN": ADMIN, "KINEGRAPH_PUBLIC_BASE_URL": f"http://127.0.0.1:{port}"}
-    args = [exe, "serve", "--host", "127.0.0.1", "--port", str(port), "--data", str(data)] + (["--demo"] if demo else [])
-    log = open(data / "server.log", "wb")
-    p = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline:
-        if p.poll() is not None:
-            raise RuntimeError((data / "server.log").read_text()[-2000:])
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/api/v1/tokens/me", headers=_h(), timeout=2).status_code == 200:
-                return p
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.3)
-    _kill(p)
-    raise RuntimeError("server did not start")
 
 
-def _kill(p: subprocess.Popen) -> None:
-    if p.poll() is None:
-        os.killpg(p.pid, signal.SIGTERM)
-        try:
-            p.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait(timeout=10)
 
 
 def _h() -> dict[str, str]:
@@ -193,15 +158,15 @@ async def _run(base: str, token: str, viewers: int, seconds: float, chunks: list
 def measure(viewers: int = 50, seconds: float = 10.0, demo: bool = True, chunks: int = 10) -> dict:
     """Run the load on loopback and return its figures (the server is always stopped)."""
     with tempfile.TemporaryDirectory(prefix="kinegraph-load-") as tmp:
-        port = _port()
+        port = free_port()
         base = f"http://127.0.0.1:{port}"
-        proc = _start(Path(tmp), port, demo)
+        proc = start_server(Path(tmp), port, ADMIN, demo=demo)
         try:
             token = _share_token(base) if demo else _publish_quick(base)
             data = _chunks(chunks, 30, 5000)
             return asyncio.run(_run(base, token, viewers, seconds, data))
         finally:
-            _kill(proc)
+            stop_server(proc)
 
 
 def run(quick: bool) -> dict:

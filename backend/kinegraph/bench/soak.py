@@ -29,16 +29,14 @@ import hashlib
 import io
 import os
 import random
-import signal
-import socket
 import sqlite3
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from kinegraph.bench.served import free_port, start_server, stop_server
 
 DESCRIPTION = "20 clients mixing uploads, chunks, previews, packages, frames and builds, 5 % malformed (loopback)"
 ADMIN = "soak-bench-admin-token-0123456789abcdef"
@@ -51,47 +49,14 @@ MIX = {"upload": 15, "capture": 20, "preview": 15, "package": 25, "frames": 10, 
 MALFORMED_SHARE = 0.05
 
 
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _h() -> dict[str, str]:
     return {"Authorization": f"Bearer {ADMIN}"}
 
 
-def _start(data: Path, tmp: Path, port: int) -> subprocess.Popen:
-    import httpx
-
-    exe = str(Path(sys.executable).with_name("kinegraph"))
-    env = {**os.environ, "KINEGRAPH_ADMIN_TOKEN": ADMIN, "KINEGRAPH_PUBLIC_BASE_URL": f"http://127.0.0.1:{port}",
-           "TMPDIR": str(tmp), "KINEGRAPH_BODY_READ_TIMEOUT_S": "10"}
-    log = open(data / "server.log", "wb")
-    p = subprocess.Popen([exe, "serve", "--host", "127.0.0.1", "--port", str(port), "--data", str(data)], env=env,
-                         stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline:
-        if p.poll() is not None:
-            raise RuntimeError((data / "server.log").read_text()[-2000:])
-        try:
-            if httpx.get(f"http://127.0.0.1:{port}/api/v1/tokens/me", headers=_h(), timeout=2).status_code == 200:
-                return p
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.3)
-    _kill(p)
-    raise RuntimeError("server did not start")
 
 
-def _kill(p: subprocess.Popen) -> None:
-    if p.poll() is None:
-        os.killpg(p.pid, signal.SIGTERM)
-        try:
-            p.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait(timeout=10)
 
 
 # ------------------------------------------------------------------------------ memory
@@ -448,9 +413,9 @@ def measure(seconds: float = 300.0, clients: int = 20) -> dict:
         data, tmp = Path(root) / "data", Path(root) / "tmp"
         data.mkdir()
         tmp.mkdir()
-        port = _port()
+        port = free_port()
         base = f"http://127.0.0.1:{port}"
-        proc = _start(data, tmp, port)
+        proc = start_server(data, port, ADMIN, env={"TMPDIR": str(tmp), "KINEGRAPH_BODY_READ_TIMEOUT_S": "10"})
         try:
             ctx = _setup(base)
             res = asyncio.run(_soak(base, ctx, clients, seconds, proc.pid))
@@ -458,7 +423,7 @@ def measure(seconds: float = 300.0, clients: int = 20) -> dict:
             left = _leftovers(data, tmp)
             alive = proc.poll() is None
         finally:
-            _kill(proc)
+            stop_server(proc)
     t: Tally = res["tally"]
     growth = (res["rss_end"] - res["rss_warm"]) / 2**20
     return {
