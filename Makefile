@@ -6,7 +6,7 @@ VENV  := .venv
 PY    := $(VENV)/bin/python
 PIP   := $(VENV)/bin/pip
 DATA  ?= data
-APT_PACKAGES := libusb-1.0-0 libopenni2-dev chromium
+APT_PACKAGES := libusb-1.0-0 libopenni2-dev chromium blender python3-numpy ffmpeg fonts-noto-cjk libfreenect0.5
 
 .PHONY: run test setup system python node services clean
 
@@ -19,7 +19,8 @@ test: setup services
 
 setup: system python node
 
-# Debian packages: libusb for open3d-cpu, OpenNI2 for the capture agent, Chromium for browser tests.
+# Debian packages: libusb for open3d-cpu, OpenNI2 and libfreenect (Kinect v1) for the capture agent, Chromium for
+# browser tests, Blender + python3-numpy (its glTF add-on) and ffmpeg for the export tests, Noto CJK so Japanese renders.
 system:
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
