@@ -14,11 +14,13 @@ from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import func, select
 from starlette.concurrency import run_in_threadpool
 
-from kinegraph.api.deps import ApiError, BlobsDep, DbDep, SettingsDep, get_or_404
+from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, get_or_404
 from kinegraph.api.auth import Editor, Reader
-from kinegraph.db.models import Animation, MotionRow
+from kinegraph.db.models import Animation, Job, MotionRow, new_id
 from kinegraph.db.schemas import MotionList, MotionPublic, MotionUpdate
-from kinegraph.db.store import StoredNpz, store_motion
+from kinegraph.db.store import StoredNpz, load_motion, motion_digest, store_motion
+from kinegraph.jobs.rows import new_job, request_cancel
+from kinegraph.jobs.status import TERMINAL, JobStatus
 from kinegraph.motion.io.budget import decode_budget
 
 router = APIRouter(prefix="/motions", tags=["motions"])
@@ -42,7 +44,7 @@ READER_OPTIONS = {
 
 
 @router.post("", response_model=list[MotionPublic], status_code=201)
-async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
+async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep, runner: RunnerDep,
                  file: UploadFile = File(description="a motion file: .npz, Kinder-Gator/MSRC-12 CSV, BVH ..."),
                  name: str | None = Query(None, min_length=1, max_length=200,
                                           description="name for a single-clip file"),
@@ -50,6 +52,10 @@ async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
                  up: str | None = Query(None, max_length=8, description=READER_OPTIONS["up"]),
                  body: str | None = Query(None, max_length=20, description=READER_OPTIONS["body"]),
                  time_unit: str | None = Query(None, max_length=8, description=READER_OPTIONS["time_unit"]),
+                 synthetic_body: bool | None = Query(
+                     None, description="give a take without a cloud the synthetic actor's body (a render_body job, "
+                                       "see body_job_id); default: the server's KINEGRAPH_SYNTHETIC_BODY_DEFAULT "
+                                       "(on); change it later with PATCH"),
                  ) -> list[MotionRow]:
     """Upload a motion file (format auto-detected); a multi-clip file gives several motions.
 
@@ -57,7 +63,10 @@ async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
     with no usable frame (no tracked skeleton and no cloud) is refused (422).  Reader options
     (``unit_scale``, ``up``, ``body``, ``time_unit``) override what the reader infers; a bad value,
     or an option the file's format does not take, is refused (422, naming the option) and nothing
-    is stored.  Each motion's ``reading`` says what was decided and how.
+    is stored.  Each motion's ``reading`` says what was decided and how.  A motion without a
+    cloud gets the synthetic actor's body from a background ``render_body`` job unless
+    ``synthetic_body=false``: its ``body_job_id`` names the job, and ``cloud`` becomes
+    ``synthetic`` when it is done.
     """
     opts = {k: v for k, v in (("unit_scale", unit_scale), ("up", up), ("body", body), ("time_unit", time_unit)) if v is not None}
     data = await file.read(settings.max_upload_bytes + 1)
@@ -67,10 +76,23 @@ async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
         raise ApiError(422, "the uploaded file is empty")
     # Reading a file is CPU work bounded by the decode budget: off the event loop, so /healthz and
     # other requests are answered meanwhile.
-    return await run_in_threadpool(_read_and_store, db, blobs, settings, data, file.filename or "upload", name, opts)
+    body = settings.synthetic_body_default if synthetic_body is None else synthetic_body
+    rows = await run_in_threadpool(_read_and_store, db, blobs, settings, data, file.filename or "upload", name, opts,
+                                   body)
+    for row in rows:
+        if row.body_job_id:
+            runner.submit(row.body_job_id)
+    return rows
 
 
-def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str | None, opts: dict) -> list[MotionRow]:
+def _queue_body(db, row: MotionRow) -> None:
+    """Queue the ``render_body`` job of a motion without a cloud and name it on the row (not committed)."""
+    job = new_job(db, "render_body", None, {"motion_id": row.id})
+    row.body_job_id = job.id
+
+
+def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str | None, opts: dict,
+                    synthetic_body: bool = False) -> list[MotionRow]:
     from kinegraph.motion.io import load_motions_bytes
     from kinegraph.motion.io.units import reading_summary
 
@@ -89,6 +111,11 @@ def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str |
             raise ApiError(422, f"{filename}: no usable frame: none of the {m.n_frames} frames of {m.name!r} has a "
                                 f"tracked skeleton, and there is no cloud; nothing was stored")
     rows = [store_motion(db, blobs, m) for m in motions]
+    for row in rows:
+        row.synthetic_body = synthetic_body
+        if synthetic_body and not row.points:
+            db.flush()
+            _queue_body(db, row)
     db.commit()
     for row, m in zip(rows, motions):
         row.reading = reading_summary(m.meta)  # not a column: the answer's account of the reading
@@ -110,11 +137,55 @@ def get_motion(_: Reader, row: MotionDep) -> MotionRow:
 
 
 @router.patch("/{motion_id}", response_model=MotionPublic)
-def rename(_: Editor, row: MotionDep, body: MotionUpdate, db: DbDep) -> MotionRow:
-    """Rename a motion."""
-    row.name = body.name
+def update(_: Editor, row: MotionDep, body: MotionUpdate, db: DbDep, blobs: BlobsDep, runner: RunnerDep) -> MotionRow:
+    """Rename a motion, and/or turn its synthetic body on (a render_body job) or off (the body is removed)."""
+    if body.name is None and body.synthetic_body is None:
+        raise ApiError(422, "nothing to change: give name and/or synthetic_body")
+    if body.name is not None:
+        row.name = body.name
+    queued = None
+    old_key = None
+    if body.synthetic_body is True and not row.synthetic_body:
+        row.synthetic_body = True
+        if not row.points:
+            _queue_body(db, row)
+            queued = row.body_job_id
+    elif body.synthetic_body is True and not row.points:
+        job = db.get(Job, row.body_job_id) if row.body_job_id else None
+        if job is None or job.status in (JobStatus.failed.value, JobStatus.cancelled.value):
+            _queue_body(db, row)  # asked again after a failed or cancelled render: try again
+            queued = row.body_job_id
+    elif body.synthetic_body is False and row.synthetic_body:
+        row.synthetic_body = False
+        job = db.get(Job, row.body_job_id) if row.body_job_id else None
+        if job is not None and job.status not in TERMINAL:
+            request_cancel(db, job)
+        if row.cloud_synthetic:
+            old_key = _drop_synthetic_cloud(row, blobs)
     db.commit()
+    if old_key:
+        blobs.delete(old_key)
+    if queued:
+        runner.submit(queued)
     return row
+
+
+def _drop_synthetic_cloud(row: MotionRow, blobs) -> str:
+    """Store the motion skeleton-only again (a fresh blob); returns the key of the bodied blob to remove."""
+    import io as _io
+
+    from kinegraph.motion.io import save_npz
+
+    m = load_motion(blobs, row)
+    meta = {k: v for k, v in m.meta.items() if k not in ("actor", "cloud")}
+    bare = m.replace(points=None, point_offsets=None, colors=None, meta=meta)
+    buf = _io.BytesIO()
+    save_npz(bare, buf)
+    data = buf.getvalue()
+    old = row.blob_key
+    row.blob_key = blobs.put(f"motions/{row.id}-bare-{new_id()[:12]}.npz", data)
+    row.size_bytes, row.sha256, row.points, row.cloud_synthetic = len(data), motion_digest(bare), 0, False
+    return old
 
 
 @router.delete("/{motion_id}", status_code=204)
@@ -124,6 +195,9 @@ def delete(_: Editor, row: MotionDep, db: DbDep, blobs: BlobsDep) -> None:
     if users:
         raise ApiError(409, f"motion is used by animation(s) {users}; remove it from them first", animations=users)
     key = row.blob_key
+    job = db.get(Job, row.body_job_id) if row.body_job_id else None
+    if job is not None and job.status not in TERMINAL:
+        request_cancel(db, job)  # its result would be discarded anyway
     db.delete(row)
     db.commit()
     blobs.delete(key)

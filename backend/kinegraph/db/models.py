@@ -63,7 +63,18 @@ class MotionRow(Base):
     blob_key: Mapped[str] = mapped_column(String(300))
     sha256: Mapped[str] = mapped_column(String(64))
     size_bytes: Mapped[int] = mapped_column(Integer, default=0)
+    # A body for a skeleton-only take: the author wants the synthetic actor's cloud where there is no
+    # captured one (``synthetic_body``); the stored cloud is the actor's (``cloud_synthetic``); the
+    # ``render_body`` job making it (``body_job_id``, kept after it ends so its error can be read).
+    synthetic_body: Mapped[bool] = mapped_column(Boolean, default=False)
+    cloud_synthetic: Mapped[bool] = mapped_column(Boolean, default=False)
+    body_job_id: Mapped[str | None] = mapped_column(String(32), nullable=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+    @property
+    def cloud(self) -> str:
+        """``none``, ``captured`` or ``synthetic``: what the motion's cloud is."""
+        return "none" if not self.points else "synthetic" if self.cloud_synthetic else "captured"
 
 
 class Capture(Base):
@@ -148,7 +159,7 @@ class Job(Base):
 
     __tablename__ = "jobs"
     id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
-    kind: Mapped[str] = mapped_column(String(32))  # "build", "resplice" or "finish_capture"
+    kind: Mapped[str] = mapped_column(String(32))  # "build", "resplice", "finish_capture" or "render_body"
     animation_id: Mapped[str | None] = mapped_column(ForeignKey("animations.id", ondelete="CASCADE"), index=True,
                                                      nullable=True)
     payload: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
@@ -164,6 +175,12 @@ class Job(Base):
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     started_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     finished_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+
+    @property
+    def motion_id(self) -> str | None:
+        """The motion a ``render_body`` or ``finish_capture`` job makes or changes (from its payload)."""
+        mid = (self.payload or {}).get("motion_id")
+        return mid if isinstance(mid, str) else None
 
 
 class Share(Base):

@@ -48,13 +48,23 @@ class MotionPublic(_Out):
     source: str
     sha256: str
     size_bytes: int
+    cloud: Literal["none", "captured", "synthetic"] = Field(
+        "none", description="the motion's cloud: none, captured by the sensor, or the synthetic actor's body "
+                            "rendered from the skeleton")
+    synthetic_body: bool = Field(False, description="a synthetic body is wanted where there is no captured cloud")
+    body_job_id: str | None = Field(None, description="the render_body job that makes (or made) the synthetic body")
     created_at: datetime
     reading: dict | None = Field(None, description="upload answers only: how the file was read (unit, up axis, "
                                                    "body, and whether each was inferred or given)")
 
 
 class MotionUpdate(BaseModel):
-    name: str = Name
+    """A rename, and/or turning the synthetic body of a skeleton-only motion on or off."""
+
+    name: str | None = Field(None, min_length=1, max_length=200)
+    synthetic_body: bool | None = Field(None, description="true: render the synthetic actor's body for a motion "
+                                                          "without a captured cloud (a render_body job); false: "
+                                                          "remove a synthetic body (the skeleton stays)")
 
 
 class MotionList(BaseModel):
@@ -172,6 +182,7 @@ class JobPublic(_Out):
     id: str
     kind: str
     animation_id: str | None
+    motion_id: str | None = None
     status: str
     stage: str
     fraction: float

@@ -213,11 +213,19 @@ def finish_capture(run: JobRun, job_id: str) -> str:
     return job(run, job_id)
 
 
+def render_body(run: JobRun, job_id: str) -> str:
+    """Render a skeleton-only motion's synthetic body (``jobs/render_body.py``); returns the motion id."""
+    from kinegraph.jobs.render_body import render_body as job
+
+    return job(run, job_id)
+
+
 #: job kind -> job function
 JOB_FUNCTIONS: dict[str, Callable[[JobRun, str], str]] = {
     "build": build_animation,
     "resplice": resplice_animation,
     "finish_capture": finish_capture,
+    "render_body": render_body,
 }
 
 

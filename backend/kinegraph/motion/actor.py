@@ -471,6 +471,59 @@ def render_motion(
     return out
 
 
+def body_for_skeleton(
+    motion: Motion,
+    *,
+    points_per_frame: int | None = 4_000,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+) -> Motion:
+    """A copy of a skeleton-only ``motion`` with the synthetic actor's cloud, its skeleton unchanged.
+
+    What the server gives an uploaded take without a cloud (``render_body`` job) and what
+    ``kinegraph render`` does, except that the skeleton stays as read: any joint set the actor can
+    pose (one that maps to all 20 Kinect v1 joints) keeps its own joints, and a mocap take (sensor
+    ``"mocap"``) is rendered where a Kinect would see it (``stage_before_camera``) and its cloud moved
+    back to the take's own space.
+
+    Parameters
+    ----------
+    motion : Motion
+        Not modified.
+    points_per_frame : int or None
+        At most this many points per frame (all visible pixels when None).
+    seed : int
+        Noise seed (``render_motion``).
+    progress : callable(done, total), optional
+        Called after each frame.
+    cancel : callable() -> bool, optional
+        Checked after each frame; True stops with :class:`kinegraph.motion.cancel.Cancelled`.
+
+    Returns
+    -------
+    Motion
+        ``points`` (P, 3), ``point_offsets`` (F+1,), ``colors`` (P, 3) of the body parts, and
+        ``meta["actor"]`` describing the render, ``meta["cloud"] = "synthetic"``.
+    """
+    from kinegraph.motion.cancel import check
+
+    staged = stage_before_camera(motion) if motion.sensor == "mocap" else motion
+    shift = np.asarray(staged.meta.get("staged_shift_m", [0.0, 0.0, 0.0]), np.float32) if staged is not motion else None
+
+    def step(done: int, total: int) -> None:
+        check(cancel, f"rendering the body (frame {done} of {total})")
+        if progress is not None:
+            progress(done, total)
+
+    rendered = render_motion(staged, points_per_frame=points_per_frame, seed=seed, progress=step)
+    points = rendered.points if shift is None else (rendered.points - shift).astype(np.float32)
+    out = motion.replace(points=points, point_offsets=rendered.point_offsets, colors=rendered.colors,
+                         meta={**motion.meta, "actor": rendered.meta["actor"], "cloud": "synthetic"})
+    out.validate()
+    return out
+
+
 # ---------------------------------------------------------------------------- corruption
 def _draw_corruption(kind: str, rng: np.random.Generator) -> dict:
     """What a corruption of ``kind`` does (which limb, how far): fixed over a run of frames."""

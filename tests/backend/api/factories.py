@@ -73,6 +73,9 @@ def pg_schema():
 def make_settings(tmp: Path, database_url: str = "", **kw):
     from kinegraph.settings import Settings
 
+    # uploads without a cloud get no synthetic body unless a test asks (test_synthetic_body.py does):
+    # rendering one for every uploaded fixture would slow every API test down
+    kw.setdefault("synthetic_body_default", False)
     return Settings(data_dir=tmp, database_url=database_url, admin_token=ADMIN, public_base_url="http://kiosk.test:8000",
                     viewer_dir=tmp / "viewer", frontend_dir=tmp / "frontend", **kw)
 
