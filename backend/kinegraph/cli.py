@@ -21,6 +21,7 @@ COMMANDS: dict[str, str] = {
     "serve": "kinegraph.commands.serve",
     "render": "kinegraph.commands.render",
     "worker": "kinegraph.commands.worker",
+    "export": "kinegraph.commands.export",
 }
 
 
