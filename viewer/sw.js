@@ -12,6 +12,7 @@ const APP_FILES = [
 	'src/app.js',
 	'src/player.js',
 	'src/cloud-view.js',
+	'src/body-figure.js',
 	'src/follow.js',
 	'src/decode-worker.js',
 	'src/i18n.js',

@@ -60,7 +60,7 @@ class Settings(BaseSettings):
     # A body for skeleton-only takes (backend/docs/actor.md, "On the server"): an upload without a cloud
     # gets the synthetic actor's cloud from a render_body job unless the upload says synthetic_body=false.
     synthetic_body_default: bool = True  # what an upload that does not say synthetic_body= asks for
-    synthetic_body_points: int = Field(4_000, ge=100, le=100_000)  # points per frame of a synthetic body
+    synthetic_body_points: int = Field(10_000, ge=100, le=100_000)  # points per frame of a synthetic body
     # Input-size limits (backend/docs/limits.md says why each default was chosen).
     max_chunk_bytes: int = Field(64 * 1024 * 1024, gt=0)  # largest capture chunk body (a full chunk is ~32 MB raw)
     max_chunks_per_capture: int = Field(10_000, gt=0)  # sequence numbers 0..N-1 (2 h of one-second chunks + margin)

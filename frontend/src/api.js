@@ -41,6 +41,8 @@ export class Api {
 	me() { return this.request( 'GET', '/tokens/me' ); }
 	motions() { return this.request( 'GET', '/motions?limit=1000' ).then( ( r ) => r.items ); }
 	renameMotion( id, name ) { return this.request( 'PATCH', `/motions/${ id }`, { name } ); }
+	/** Turn a skeleton-only motion's synthetic body on (a render_body job, see body_job_id) or off. */
+	setSyntheticBody( id, on ) { return this.request( 'PATCH', `/motions/${ id }`, { synthetic_body: on } ); }
 	deleteMotion( id ) { return this.request( 'DELETE', `/motions/${ id }` ); }
 	frames( id, points ) { return this.request( 'GET', `/motions/${ id }/frames?format=json&points=${ points }` ); }
 	presets() { return this.request( 'GET', '/presets' ).then( ( r ) => r.presets ); }

@@ -43,7 +43,9 @@ export class LibraryPanel {
 	async upload( files ) {
 
 		const list = $( 'uploads' );
-		const options = { unit_scale: $( 'opt-unit' ).value, up: $( 'opt-up' ).value, body: $( 'opt-body' ).value };
+		const options = { unit_scale: $( 'opt-unit' ).value, up: $( 'opt-up' ).value, body: $( 'opt-body' ).value,
+			synthetic_body: $( 'opt-synthetic-body' ).checked ? '' : 'false' }; // checked: the server's default (on unless its site turned it off)
+		const bodies = [];
 		let added = 0;
 		for ( const file of files ) {
 
@@ -58,6 +60,7 @@ export class LibraryPanel {
 				added += motions.length;
 				status.textContent = motions.map( ( m ) => `${ m.name } (${ m.frames })${ describeReading( m.reading ) }` ).join( ', ' );
 				li.classList.add( 'done' );
+				for ( const m of motions ) if ( m.body_job_id ) bodies.push( this.followBody( m, li ) );
 
 			} catch ( err ) {
 
@@ -69,6 +72,33 @@ export class LibraryPanel {
 		}
 
 		this.editor.signals.message.dispatch( t( 'uploaded', added ), 'info' );
+		await this.refresh();
+		await Promise.all( bodies );
+
+	}
+
+	/** Show the progress of motion m's synthetic body in list item li (a line of its own); refresh the table when it ends. */
+	async followBody( m, li ) {
+
+		const line = el( 'span', { className: 'body-status', dataset: { motion: m.id } }, `${ m.name } — ${ t( 'bodyQueued' ) }` );
+		li.append( line );
+		try {
+
+			const job = await this.editor.api.followJob( m.body_job_id, ( j ) => {
+
+				line.textContent = `${ m.name } — ${ j.status === 'queued' ? t( 'bodyQueued' ) : t( 'bodyRendering', j.fraction ) }`;
+
+			} );
+			line.textContent = `${ m.name } — ${ job.status === 'succeeded' ? t( 'bodyDone' ) : t( 'bodyFailed', job.error || job.status ) }`;
+			line.classList.add( job.status === 'succeeded' ? 'done' : 'error' );
+
+		} catch ( err ) {
+
+			line.textContent = `${ m.name } — ${ t( 'bodyFailed', err.message ) }`;
+			line.classList.add( 'error' );
+
+		}
+
 		await this.refresh();
 
 	}
@@ -83,9 +113,11 @@ export class LibraryPanel {
 			const actions = el( 'td', { className: 'actions' },
 				el( 'button', { type: 'button', onclick: () => this.play( m ) }, t( 'play' ) ),
 				el( 'button', { type: 'button', onclick: () => this.rename( m ) }, t( 'rename' ) ),
+				m.cloud === 'synthetic' ? el( 'button', { type: 'button', className: 'body-off', onclick: () => this.setBody( m, false ) }, t( 'removeBody' ) )
+					: m.cloud === 'none' ? el( 'button', { type: 'button', className: 'body-on', onclick: () => this.setBody( m, true ) }, t( 'addBody' ) ) : '',
 				el( 'button', { type: 'button', onclick: () => this.remove( m ) }, t( 'delete' ) ) );
 			body.append( el( 'tr', { dataset: { id: m.id } }, el( 'td', {}, m.name ), el( 'td', {}, String( m.frames ) ), el( 'td', {}, String( m.fps ) ),
-				el( 'td', {}, `${ m.joints } (${ m.joint_set })` ), el( 'td', {}, m.points ? m.points.toLocaleString() : '–' ), el( 'td', { className: 'hint' }, m.source ), actions ) );
+				el( 'td', {}, `${ m.joints } (${ m.joint_set })` ), el( 'td', {}, m.points ? m.points.toLocaleString() + ( m.cloud === 'synthetic' ? ` (${ t( 'cloudSynthetic' ) })` : '' ) : '–' ), el( 'td', { className: 'hint' }, m.source ), actions ) );
 
 		}
 
@@ -118,6 +150,22 @@ export class LibraryPanel {
 		} catch ( err ) {
 
 			editor.signals.message.dispatch( err.message, 'error' );
+
+		}
+
+	}
+
+	async setBody( m, on ) {
+
+		try {
+
+			const after = await this.editor.api.setSyntheticBody( m.id, on );
+			await this.refresh();
+			if ( on && after.body_job_id ) await this.followBody( after, $( 'uploads' ).appendChild( el( 'li' ) ) );
+
+		} catch ( err ) {
+
+			this.editor.signals.message.dispatch( err.message, 'error' );
 
 		}
 

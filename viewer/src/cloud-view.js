@@ -8,9 +8,11 @@
 // one of its frames was drawn: 11-18 ms frames at every block change (viewer benchmark).
 // Nothing is allocated per frame: the per-frame views are made once when a block is added,
 // and the buffers only grow (when a block with a larger frame arrives, in addBlock).
-// The skeleton overlay is one preallocated LineSegments buffer.
+// The skeleton overlay is one preallocated LineSegments buffer. A frame without a cloud (a
+// skeleton-only motion) is drawn with volume instead: BodyFigure's lit bones and joints.
 
 import * as THREE from 'three';
+import { BodyFigure } from './body-figure.js';
 
 const VERTEX = /* glsl */ `
 uniform vec3 boxMin;
@@ -92,6 +94,9 @@ export class CloudView {
 		this.skeleton.renderOrder = 1;
 		this.skeleton.visible = false;
 		this.figure.add( this.skeleton );
+		const head = ( pkg.manifest.joint_names || [] ).indexOf( 'Head' );
+		this.body = new BodyFigure( bones, pkg.jointCount || ( pkg.manifest.joint_names || [] ).length, head );
+		this.figure.add( this.body.group );
 		this.hasFrame = false;
 		this._compile();
 
@@ -104,10 +109,12 @@ export class CloudView {
 
 		const p = this.points.visible;
 		const s = this.skeleton.visible;
-		this.points.visible = this.skeleton.visible = true;
+		const v = this.body.group.visible;
+		this.points.visible = this.skeleton.visible = this.body.group.visible = true;
 		this.renderer.render( this.scene, this.camera );
 		this.points.visible = p;
 		this.skeleton.visible = s;
+		this.body.group.visible = v;
 
 	}
 
@@ -218,7 +225,9 @@ export class CloudView {
 
 		const jb = jointRef.block >= 0 ? this.pkg.blocks[ jointRef.block ] : null;
 		const noCloud = ! this.points.visible;
-		this.skeleton.visible = !! jb && ( this.showSkeleton || noCloud );
+		this.skeleton.visible = !! jb && this.showSkeleton;
+		this.body.group.visible = !! jb && noCloud;
+		if ( this.body.group.visible ) this.body.update( jb.joints, jointRef.local * this.pkg.jointCount * 3 );
 		if ( this.skeleton.visible ) {
 
 			const J = this.pkg.jointCount;
@@ -238,7 +247,7 @@ export class CloudView {
 
 		}
 
-		this.hasFrame = this.points.visible || this.skeleton.visible;
+		this.hasFrame = this.points.visible || this.skeleton.visible || this.body.group.visible;
 
 	}
 
@@ -283,6 +292,7 @@ export class CloudView {
 
 		this.points.geometry.dispose();
 		this.skeleton.geometry.dispose();
+		this.body.dispose();
 		this.material.dispose();
 		this.renderer.dispose();
 

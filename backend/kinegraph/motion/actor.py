@@ -474,7 +474,7 @@ def render_motion(
 def body_for_skeleton(
     motion: Motion,
     *,
-    points_per_frame: int | None = 4_000,
+    points_per_frame: int | None = 10_000,
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
     cancel: Callable[[], bool] | None = None,

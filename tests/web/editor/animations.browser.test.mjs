@@ -24,7 +24,7 @@ for m in demo_motions()[:2]:
     save_npz(m.replace(points=None, point_offsets=None, colors=None), sys.argv[1] + "/" + m.name.replace(" ", "_") + ".npz")
 `, files ] );
 	assert.equal( py.status, 0, String( py.stderr ) );
-	server = await startServer();
+	server = await startServer( { KINEGRAPH_SYNTHETIC_BODY_DEFAULT: 'false' } ); // skeleton-only takes stay so here (bodies: body.browser.test.mjs)
 	browser = await launch();
 
 } );

@@ -23,7 +23,7 @@ before( async () => {
 
 	if ( missing ) return;
 	mkdirSync( ART, { recursive: true } );
-	server = await startServer();
+	server = await startServer( { KINEGRAPH_SYNTHETIC_BODY_DEFAULT: 'false' } ); // skeleton-only takes stay so here (bodies: body.browser.test.mjs)
 	base = server.base;
 	browser = await launch();
 

@@ -36,14 +36,14 @@ function freePort() {
 
 }
 
-/** Start `kinegraph serve`; resolves to { base, proc, data } once the API answers. */
-export async function startServer() {
+/** Start `kinegraph serve` (extra environment `env`); resolves to { base, proc, data } once the API answers. */
+export async function startServer( env = {} ) {
 
 	const port = await freePort();
 	const data = mkdtempSync( join( tmpdir(), 'kinegraph-editor-' ) );
 	const base = `http://127.0.0.1:${ port }`;
 	const proc = spawn( join( REPO, '.venv/bin/kinegraph' ), [ 'serve', '--data', data, '--port', String( port ) ], {
-		env: { ...process.env, KINEGRAPH_ADMIN_TOKEN: TOKEN, KINEGRAPH_PUBLIC_BASE_URL: base },
+		env: { ...process.env, KINEGRAPH_ADMIN_TOKEN: TOKEN, KINEGRAPH_PUBLIC_BASE_URL: base, ...env },
 		stdio: [ 'ignore', 'ignore', 'pipe' ],
 	} );
 	let log = '';
@@ -125,5 +125,25 @@ export function litShare( px ) {
 	let lit = 0;
 	for ( let i = 0; i < d.length; i += 4 ) if ( Math.abs( d[ i ] - d[ 0 ] ) + Math.abs( d[ i + 1 ] - d[ 1 ] ) + Math.abs( d[ i + 2 ] - d[ 2 ] ) > 60 ) lit ++;
 	return lit / ( px.width * px.height );
+
+}
+
+/** Bounding box of the pixels litShare counts: { x0, y0, x1, y1, width, height } (shares of the image), or null. */
+export function litBox( px ) {
+
+	const d = px.data;
+	let x0 = px.width, y0 = px.height, x1 = - 1, y1 = - 1;
+	for ( let y = 0; y < px.height; y ++ ) for ( let x = 0; x < px.width; x ++ ) {
+
+		const i = ( y * px.width + x ) * 4;
+		if ( Math.abs( d[ i ] - d[ 0 ] ) + Math.abs( d[ i + 1 ] - d[ 1 ] ) + Math.abs( d[ i + 2 ] - d[ 2 ] ) <= 60 ) continue;
+		if ( x < x0 ) x0 = x;
+		if ( x > x1 ) x1 = x;
+		if ( y < y0 ) y0 = y;
+		if ( y > y1 ) y1 = y;
+
+	}
+
+	return x1 < 0 ? null : { x0, y0, x1, y1, width: ( x1 - x0 + 1 ) / px.width, height: ( y1 - y0 + 1 ) / px.height };
 
 }

@@ -13,7 +13,7 @@ let server, browser;
 before( async () => {
 
 	mkdirSync( ART, { recursive: true } );
-	server = await startServer();
+	server = await startServer( { KINEGRAPH_SYNTHETIC_BODY_DEFAULT: 'false' } ); // skeleton-only takes stay so here (bodies: body.browser.test.mjs)
 	browser = await launch();
 
 } );

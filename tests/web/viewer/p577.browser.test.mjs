@@ -70,7 +70,7 @@ before( async () => {
 
 		const form = new FormData();
 		form.append( 'file', new Blob( [ readFileSync( file ) ] ), basename( file ) );
-		const made = await api( 'POST', '/motions', form );
+		const made = await api( 'POST', '/motions?synthetic_body=false', form ); // the graph on the recorded skeletons alone
 		assert.equal( made.length, 1, basename( file ) );
 		ids.push( made[ 0 ].id );
 
