@@ -5,10 +5,13 @@ SHELL := /bin/bash
 VENV  := .venv
 PY    := $(VENV)/bin/python
 PIP   := $(VENV)/bin/pip
+# The capture agent's own environment: MediaPipe 0.10.21 pins numpy<2, the server's pins need numpy 2.
+AGENT_VENV := capture-agent/.venv
+AGENT_PY   := $(AGENT_VENV)/bin/python
 DATA  ?= data
 APT_PACKAGES := libusb-1.0-0 libopenni2-dev chromium blender python3-numpy ffmpeg fonts-noto-cjk libfreenect0.5
 
-.PHONY: run test setup system python node services clean
+.PHONY: run test setup system python agent node services clean
 
 run: setup
 	$(VENV)/bin/kinegraph serve --demo --host 0.0.0.0 --data $(DATA)
@@ -17,7 +20,7 @@ test: setup services
 	$(PY) -m pytest -q tests
 	@if [ -f tests/web/package.json ]; then cd tests/web && npm test --silent; fi
 
-setup: system python node
+setup: system python agent node
 
 # Debian packages: libusb for open3d-cpu, OpenNI2 and libfreenect (Kinect v1) for the capture agent, Chromium for
 # browser tests, Blender + python3-numpy (its glTF add-on) and ffmpeg for the export tests, Noto CJK so Japanese renders.
@@ -38,6 +41,19 @@ $(VENV)/.installed: backend/pyproject.toml backend/requirements.txt backend/requ
 	$(PIP) install -q -e backend -e capture-agent
 	touch $@
 
+# The agent's environment (kiosk mode, record and the MediaPipe tests run in it): its requirements with
+# MediaPipe, and the test photographs (a package installed without its dependencies, never imported).
+agent: $(AGENT_VENV)/.installed
+
+$(AGENT_VENV)/.installed: capture-agent/pyproject.toml capture-agent/requirements.txt capture-agent/requirements-mediapipe.txt capture-agent/requirements-photos.txt
+	test -x $(AGENT_PY) || python3 -m venv $(AGENT_VENV)
+	$(AGENT_VENV)/bin/pip install -q --upgrade pip
+	$(AGENT_VENV)/bin/pip install -q -r capture-agent/requirements.txt -r capture-agent/requirements-mediapipe.txt
+	$(AGENT_VENV)/bin/pip install -q --no-deps -r capture-agent/requirements-photos.txt
+	$(AGENT_VENV)/bin/pip install -q --no-deps -e capture-agent
+	$(AGENT_PY) -c "from kinegraph_capture.trackers import mediapipe_available as m; assert m(), 'MediaPipe Pose does not import'"
+	touch $@
+
 node:
 	@for d in viewer frontend tests/web; do \
 	  if [ -f $$d/package.json ]; then \
@@ -54,4 +70,4 @@ services:
 	    --save "" --appendonly no --dir /var/lib/redis --logfile /var/log/redis/ci.log || true; }
 
 clean:
-	rm -rf $(VENV) $(DATA) viewer/node_modules frontend/node_modules tests/web/node_modules
+	rm -rf $(VENV) $(AGENT_VENV) $(DATA) viewer/node_modules frontend/node_modules tests/web/node_modules
