@@ -66,7 +66,7 @@ def _splice_index(result) -> tuple[dict[int, int], dict[int, int]]:
 
 
 def _matrix(al) -> np.ndarray:
-    return np.eye(4) if al is None else np.asarray(al.matrix(), np.float64)
+    return np.eye(4) if al is None else np.asarray(al.matrix, np.float64)
 
 
 def motion_clip(result, motion_id: str) -> Clip:

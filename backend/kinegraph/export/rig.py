@@ -224,7 +224,32 @@ def _kabsch(rest: np.ndarray, cur: np.ndarray, w: np.ndarray) -> np.ndarray:
     return V @ D @ np.swapaxes(U, 1, 2)
 
 
-def fit_rig(joints: np.ndarray, present: np.ndarray, valid: np.ndarray | None = None) -> Rig:
+def rest_offsets(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rest offsets (20, 3) and bone lengths (20,) of filled joints ``x`` (F, 20, 3): median
+    lengths, T-pose limbs, the pelvis' and chest's children as the median in their own frame."""
+    bone = x - x[:, np.maximum(PARENT, 0)]
+    lengths = np.median(np.linalg.norm(bone, axis=-1), axis=0)
+    lengths[0] = 0.0
+    offsets = np.zeros((J, 3))
+    for j, d in _REST_DIR.items():
+        (c,) = CHILDREN[j]
+        offsets[c] = d * lengths[c]
+    for j, Rf in _three_child_frames(x).items():
+        for c in CHILDREN[j]:
+            loc = np.einsum("fji,fj->fi", Rf, bone[:, c])  # R^T v
+            med = np.median(loc, axis=0)
+            n = np.linalg.norm(med)
+            offsets[c] = med / n * lengths[c] if n > 1e-9 else 0.0
+    return offsets, lengths
+
+
+def _three_child_frames(x: np.ndarray) -> dict[int, np.ndarray]:
+    """Frames of the pelvis (spine up, hip line left) and chest (spine up, shoulder line left)."""
+    return {0: _frame(x[:, 1] - x[:, 0], x[:, 12] - x[:, 16]), 2: _frame(x[:, 2] - x[:, 1], x[:, 4] - x[:, 8])}
+
+
+def fit_rig(joints: np.ndarray, present: np.ndarray, valid: np.ndarray | None = None,
+            offsets: np.ndarray | None = None) -> Rig:
     """Fit a fixed-length rig to Kinect v1 joint positions.
 
     Parameters
@@ -234,6 +259,9 @@ def fit_rig(joints: np.ndarray, present: np.ndarray, valid: np.ndarray | None = 
     present : ndarray of shape (20,), bool
         Joints the source has.
     valid : ndarray of shape (F,), bool, optional
+    offsets : ndarray of shape (20, 3), optional
+        Rest offsets to use (one skeleton shared by several clips, ``rest_offsets``); default:
+        this clip's own.
 
     Returns
     -------
@@ -244,21 +272,12 @@ def fit_rig(joints: np.ndarray, present: np.ndarray, valid: np.ndarray | None = 
         raise ValueError(f"present must have 20 entries (Kinect v1 layout), got {present.shape}")
     x = fill_joints(joints, present, valid)
     F = x.shape[0]
-    bone = x - x[:, np.maximum(PARENT, 0)]
-    lengths = np.median(np.linalg.norm(bone, axis=-1), axis=0)
-    lengths[0] = 0.0
-    offsets = np.zeros((J, 3))
-    for j, d in _REST_DIR.items():
-        (c,) = CHILDREN[j]
-        offsets[c] = d * lengths[c]
-    # joints with three children: median offsets in a frame from the hip / shoulder line
-    frames = {0: _frame(x[:, 1] - x[:, 0], x[:, 12] - x[:, 16]), 2: _frame(x[:, 2] - x[:, 1], x[:, 4] - x[:, 8])}
-    for j, Rf in frames.items():
-        for c in CHILDREN[j]:
-            loc = np.einsum("fji,fj->fi", Rf, bone[:, c])  # R^T v
-            med = np.median(loc, axis=0)
-            n = np.linalg.norm(med)
-            offsets[c] = med / n * lengths[c] if n > 1e-9 else 0.0
+    if offsets is None:
+        offsets, lengths = rest_offsets(x)
+    else:
+        offsets = np.asarray(offsets, np.float64)
+        lengths = np.linalg.norm(offsets, axis=-1)
+    frames = _three_child_frames(x)
     G = np.zeros((F, J, 3, 3))
     pos = np.zeros((F, J, 3))
     pos[:, 0] = x[:, 0]
@@ -285,16 +304,25 @@ def fit_rig(joints: np.ndarray, present: np.ndarray, valid: np.ndarray | None = 
     return Rig(offsets=offsets, rotations=G, root=x[:, 0].copy(), present=present.copy(), lengths=lengths)
 
 
-def position_error(rig: Rig, joints: np.ndarray, valid: np.ndarray | None = None) -> dict:
-    """Distances (metres) between the rig's joints and the captured ones over present joints of
-    valid frames: ``median``, ``p95``, ``max``, ``count``."""
+def position_distances(rig: Rig, joints: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    """Distances (metres) between the rig's joints and the captured ones, over present joints of
+    valid frames, flattened."""
     pos = rig.positions()
     x = np.asarray(joints, np.float64)
     ok = np.ones(len(x), bool) if valid is None else np.asarray(valid, bool)
-    d = np.linalg.norm(pos[ok][:, rig.present] - x[ok][:, rig.present], axis=-1).ravel()
+    return np.linalg.norm(pos[ok][:, rig.present] - x[ok][:, rig.present], axis=-1).ravel()
+
+
+def error_summary(d: np.ndarray) -> dict:
+    """``median``, ``p95``, ``max`` (metres) and ``count`` of distances."""
     if d.size == 0:
         return {"median": None, "p95": None, "max": None, "count": 0}
     return {"median": float(np.median(d)), "p95": float(np.percentile(d, 95)), "max": float(d.max()), "count": int(d.size)}
+
+
+def position_error(rig: Rig, joints: np.ndarray, valid: np.ndarray | None = None) -> dict:
+    """``error_summary`` of ``position_distances``."""
+    return error_summary(position_distances(rig, joints, valid))
 
 
 def euler_zxy(L: np.ndarray) -> np.ndarray:
