@@ -41,8 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def attach_recordings(result, files: list[str]):
     """The result with its motions' captured clouds re-attached from the recordings it was built from."""
-    import dataclasses
-
+    from kinegraph.export.clip import with_captured_clouds
     from kinegraph.motion.io import load_motions
 
     motions = []
@@ -53,15 +52,10 @@ def attach_recordings(result, files: list[str]):
     if len(motions) != len(result.motions):
         raise CLIError(f"--recordings hold {len(motions)} motions but the graph has {len(result.motions)}; "
                        "give the files of the build, in the same order")
-    out = list(result.motions)
-    for i, (m, orig) in enumerate(zip(result.motions, motions)):
-        if orig.points is None:
-            continue
-        if orig.n_frames != m.n_frames or abs(orig.fps - m.fps) > 1e-6:
-            raise CLIError(f"{orig.name}: {orig.n_frames} frames at {orig.fps:g} fps, but motion {result.ids[i]} of the graph "
-                           f"has {m.n_frames} at {m.fps:g} (resampled at build): its clouds cannot be matched frame by frame")
-        out[i] = m.replace(points=orig.points, point_offsets=orig.point_offsets, colors=orig.colors)
-    return dataclasses.replace(result, motions=tuple(out))
+    result, notes = with_captured_clouds(result, motions)
+    for n in notes:
+        print(f"  note: {n}")
+    return result
 
 
 def video_options(args: argparse.Namespace) -> dict:

@@ -220,12 +220,20 @@ def render_body(run: JobRun, job_id: str) -> str:
     return job(run, job_id)
 
 
+def export_animation(run: JobRun, job_id: str) -> str:
+    """Write a version in another tool's format (``jobs/export.py``); returns the files' blob folder."""
+    from kinegraph.jobs.export import export_animation as job
+
+    return job(run, job_id)
+
+
 #: job kind -> job function
 JOB_FUNCTIONS: dict[str, Callable[[JobRun, str], str]] = {
     "build": build_animation,
     "resplice": resplice_animation,
     "finish_capture": finish_capture,
     "render_body": render_body,
+    "export": export_animation,
 }
 
 

@@ -1,0 +1,177 @@
+"""Exports of an animation's current version: BVH, GLB, PLY frames, MP4, GIF (backend/docs/exports.md).
+
+``POST /animations/{id}/exports`` checks the request against the version's graph.json (format,
+motion, route: a bad one is a 4xx and queues nothing), queues an ``export`` job and answers with
+the export (its job: status, stage, fraction). When it has succeeded, ``.../download`` streams the
+main file and ``?file=`` the others (the GLB's state-machine JSON, the video's poster).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, Depends, Query
+from fastapi.responses import FileResponse
+from pydantic import BaseModel, ConfigDict, Field
+from sqlalchemy import select
+
+from kinegraph.api.animations import AnimationDep, VersionDep
+from kinegraph.api.auth import Editor, Reader
+from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep
+from kinegraph.db.models import GraphVersion, Job
+from kinegraph.db.store import read_graph_json
+from kinegraph.jobs.rows import new_job
+from kinegraph.jobs.status import JobStatus
+
+router = APIRouter(prefix="/animations", tags=["exports"])
+
+#: format -> extension of the main file
+EXTENSIONS = {"bvh": "bvh", "glb": "glb", "ply": "zip", "mp4": "mp4", "gif": "gif"}
+MEDIA = {"bvh": "text/plain; charset=us-ascii", "glb": "model/gltf-binary", "zip": "application/zip",
+         "mp4": "video/mp4", "gif": "image/gif", "json": "application/json", "png": "image/png"}
+_FILE = re.compile(r"^[A-Za-z0-9_.-]{1,200}$")
+
+
+class ExportCreate(BaseModel):
+    """What to export: a format and either a motion (as stored) or a route (a tour as played)."""
+
+    model_config = ConfigDict(extra="forbid")
+    format: str = Field(description="bvh, glb, ply, mp4 or gif")
+    motion: str | None = Field(None, max_length=64, description="a motion id of the graph, e.g. m1")
+    route: list[str] | None = Field(None, max_length=200, description="motion ids to tour, e.g. [\"m1\", \"m2\"]")
+    width: int | None = Field(None, ge=64, le=1920, description="video width in pixels (default 640)")
+    height: int | None = Field(None, ge=64, le=1080, description="video height in pixels (default 480)")
+    fps: float | None = Field(None, gt=0, le=60, description="video frame rate (default: the graph's)")
+    draw: Literal["auto", "cloud", "body"] = "auto"
+
+
+class ExportPublic(BaseModel):
+    """An export: its job's state and, once it has succeeded, its files."""
+
+    id: str
+    animation_id: str
+    version_id: str | None
+    format: str | None
+    motion: str | None
+    route: list[str] | None
+    status: str
+    stage: str
+    fraction: float
+    error: str | None
+    files: list[str]
+    download: str | None
+    report: dict[str, Any] | None
+    created_at: datetime
+    finished_at: datetime | None
+
+
+def _public(job: Job) -> ExportPublic:
+    p = job.payload or {}
+    res = p.get("result") if job.status == JobStatus.succeeded.value else None
+    url = f"/api/v1/animations/{job.animation_id}/exports/{job.id}/download" if res else None
+    return ExportPublic(id=job.id, animation_id=job.animation_id, version_id=p.get("version_id"), format=p.get("format"),
+                        motion=p.get("motion"), route=p.get("route"), status=job.status, stage=job.stage,
+                        fraction=job.fraction, error=job.error, files=list((res or {}).get("files") or []),
+                        download=url, report=res, created_at=job.created_at, finished_at=job.finished_at)
+
+
+def _check(graph: dict[str, Any], body: ExportCreate) -> None:
+    """A request the exporter would refuse, refused now (422) with what to do."""
+    from kinegraph.export import FORMATS
+
+    if body.format not in FORMATS:
+        raise ApiError(422, f"unsupported export format {body.format!r}; choose one of {', '.join(FORMATS)}")
+    ids = [m["id"] for m in graph.get("motions", [])]
+    if body.motion is not None and body.route is not None:
+        raise ApiError(422, "give either motion or route, not both")
+    if body.motion is not None and body.motion not in ids:
+        raise ApiError(422, f"unknown motion id {body.motion!r}; the graph has {ids}")
+    if body.route is not None:
+        route = [r.strip() for r in body.route]
+        if not route or any(not r for r in route):
+            raise ApiError(422, "the route is empty; give motion ids, e.g. [\"m1\", \"m2\"]")
+        unknown = [r for r in route if r not in ids]
+        if unknown:
+            raise ApiError(422, f"unknown motion id(s) {unknown} in the route; the graph has {ids}")
+        reach = (graph.get("health") or {}).get("reach") or {}
+        for a, b in zip(route, route[1:]):
+            if a != b and reach and b not in reach.get(a, []):
+                raise ApiError(422, f"motion {b!r} cannot be reached from {a!r} in this graph (see its health); "
+                                    "leave it out of the route or change the graph")
+    if body.format not in ("mp4", "gif") and (body.width or body.height or body.fps):
+        raise ApiError(422, "width, height and fps are options of the video formats (mp4, gif)")
+
+
+def _filename(anim_name: str, body: ExportCreate) -> str:
+    slug = re.sub(r"[^A-Za-z0-9_-]+", "-", anim_name).strip("-")[:60] or "animation"
+    what = body.motion or ("-".join(body.route)[:60] if body.route else ("graph" if body.format == "glb" else "tour"))
+    return f"{slug}-{what}.{EXTENSIONS[body.format]}"
+
+
+@router.post("/{animation_id}/exports", response_model=ExportPublic, status_code=202)
+def create(_: Editor, anim: AnimationDep, version: VersionDep, body: ExportCreate, db: DbDep, blobs: BlobsDep,
+           runner: RunnerDep) -> ExportPublic:
+    """Start exporting the current version; follow the export (or its job), then download it."""
+    _check(json.loads(read_graph_json(blobs, version)), body)
+    options: dict[str, Any] = {"draw": body.draw} if body.format in ("mp4", "gif") else {}
+    if body.width or body.height:
+        options["size"] = [body.width or 640, body.height or 480]
+    if body.fps:
+        options["fps"] = body.fps
+    route = [r.strip() for r in body.route] if body.route is not None else None
+    job = new_job(db, "export", anim.id, {"version_id": version.id, "format": body.format, "motion": body.motion,
+                                          "route": route, "filename": _filename(anim.name, body), "options": options})
+    db.commit()
+    runner.submit(job.id)
+    db.refresh(job)
+    return _public(job)
+
+
+@router.get("/{animation_id}/exports", response_model=list[ExportPublic])
+def list_exports(_: Reader, anim: AnimationDep, db: DbDep, limit: int = Query(50, ge=1, le=500)) -> list[ExportPublic]:
+    """Exports of this animation, newest first."""
+    q = select(Job).where(Job.animation_id == anim.id, Job.kind == "export").order_by(Job.created_at.desc()).limit(limit)
+    return [_public(j) for j in db.scalars(q)]
+
+
+def get_export(anim: AnimationDep, export_id: str, db: DbDep) -> Job:
+    job = db.get(Job, export_id)
+    if job is None or job.kind != "export" or job.animation_id != anim.id:
+        raise ApiError(404, f"no export with id {export_id!r} of this animation")
+    return job
+
+
+ExportDep = Annotated[Job, Depends(get_export)]
+
+
+@router.get("/{animation_id}/exports/{export_id}", response_model=ExportPublic)
+def get_one(_: Reader, job: ExportDep) -> ExportPublic:
+    """One export: status, stage, fraction, and its files once done."""
+    return _public(job)
+
+
+@router.get("/{animation_id}/exports/{export_id}/download",
+            responses={200: {"content": {m: {} for m in sorted(set(MEDIA.values()))}}})
+def download(_: Reader, job: ExportDep, db: DbDep, blobs: BlobsDep,
+             file: str | None = Query(None, description="another file of the export (default: the main one)")) -> FileResponse:
+    """The export's main file (or ``file``), streamed from storage."""
+    from kinegraph.jobs.export import export_prefix
+
+    if job.status != JobStatus.succeeded.value:
+        if job.status in (JobStatus.queued.value, JobStatus.running.value):
+            raise ApiError(409, f"the export is still {job.status} ({job.stage or 'waiting'}, {100 * job.fraction:.0f} %); "
+                                "download it when its status is succeeded")
+        raise ApiError(409, f"the export ended {job.status}: {job.error or 'no file'}; start it again")
+    p = job.payload or {}
+    version = db.get(GraphVersion, p.get("version_id") or "")
+    files = list(((p.get("result") or {}).get("files")) or [])
+    name = file if file is not None else p.get("filename")
+    if version is None or not name or not _FILE.match(name) or name not in files:
+        raise ApiError(404, f"no file {name!r} in this export; it has {files}")
+    path = blobs.path(f"{export_prefix(version, job.id)}/{name}")
+    if not path.is_file():
+        raise ApiError(404, f"the files of this export are gone (its version was deleted); export again")
+    return FileResponse(path, media_type=MEDIA.get(name.rsplit(".", 1)[-1], "application/octet-stream"), filename=name)
