@@ -137,6 +137,14 @@ def _capture_background(src, seconds: float) -> "object":
     return background_from_frames(np.stack(frames))
 
 
+def format_tracking(d: dict) -> str:
+    """One line on how a take's skeletons were made (the manifest's ``skeletons``)."""
+    rate = f", {d['tracked_fps']:g} per second" if "tracked_fps" in d else ""
+    ms = f", {d['mediapipe_ms_median']:g} ms each" if "mediapipe_ms_median" in d else ""
+    return (f"skeletons: {d.get('tracked', 0)} frames tracked by MediaPipe{rate}{ms}; {d.get('interpolated', 0)} "
+            f"interpolated between tracked frames (joint_conf 1); {d.get('without_skeleton', 0)} without a skeleton")
+
+
 def _run_take(args, src, lossless: bool) -> int:
     stop = threading.Event()
     background = _capture_background(src, args.empty_scene) if getattr(args, "empty_scene", 0) else None
@@ -185,6 +193,8 @@ def _run_take(args, src, lossless: bool) -> int:
     print(f"\nspooled {m['frames']} frames in {m['last_seq'] + 1} chunks, {stats.frames_dropped} dropped, "
           f"{stats.frames_with_skeleton} with a skeleton, {stats.points / max(stats.frames_processed, 1):.0f} points/frame",
           file=sys.stderr)
+    if stats.tracking is not None:
+        print(format_tracking(m.get("skeletons", {})), file=sys.stderr)
     if stats.error:
         print(f"kinegraph-capture: the take ended early: {stats.error}", file=sys.stderr)
     if up_thread is not None:

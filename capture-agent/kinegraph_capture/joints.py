@@ -57,6 +57,18 @@ MEDIAPIPE_TO_V1: tuple[tuple[int, ...], ...] = (
 
 N_MEDIAPIPE_LANDMARKS = 33
 
+#: Kinect v1 bones (parent, child), from the hips outwards, with the longest each can plausibly be
+#: in metres (generous: a tall adult's bone and the spread of MediaPipe's joint centres). The
+#: Spine is absent with MediaPipe, so ShoulderCenter hangs from HipCenter directly.
+V1_BONES_MAX_M: tuple[tuple[int, int, float], ...] = (
+    (0, 2, 0.80),    # HipCenter -> ShoulderCenter (the trunk)
+    (2, 3, 0.45),    # ShoulderCenter -> Head
+    (2, 4, 0.32), (4, 5, 0.45), (5, 6, 0.42), (6, 7, 0.22),     # left arm
+    (2, 8, 0.32), (8, 9, 0.45), (9, 10, 0.42), (10, 11, 0.22),  # right arm
+    (0, 12, 0.25), (12, 13, 0.65), (13, 14, 0.62), (14, 15, 0.32),   # left leg
+    (0, 16, 0.25), (16, 17, 0.65), (17, 18, 0.62), (18, 19, 0.32),   # right leg
+)
+
 
 def joint_names(joint_set: str) -> tuple[str, ...]:
     """Joint names of a server joint set, in storage order."""

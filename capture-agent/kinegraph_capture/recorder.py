@@ -10,7 +10,7 @@ from __future__ import annotations
 import queue
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from .joints import joint_names
 from .segment import SegmentParams, Segmenter
 from .sources.base import EndOfStream, Source, SourceError
 from .spool import Spool, Take
-from .trackers import skeleton_provider
+from .trackers import AsyncTracker, TrackStats, skeleton_provider
 
 
 @dataclass(frozen=True)
@@ -35,6 +35,11 @@ class RecordParams:
     read_timeout_s: float = 0.5   # longest wait for one frame
     max_silence_s: float = 5.0    # a camera silent for this long ends the take with an error
     colors: bool = True           # keep registered colours per point when the source has them
+    # Skeletons from a tracker (MediaPipe): True tracks in its own thread at the rate it can keep
+    # and interpolates the frames between (a live take); False tracks every frame in line (a
+    # replay); None: asynchronous unless lossless.
+    track_async: bool | None = None
+    max_interpolation_s: float = 0.5   # longest gap between tracked frames that is interpolated
 
     def __post_init__(self) -> None:
         if self.chunk_frames < 1:
@@ -53,6 +58,7 @@ class RecordStats:
     frames_with_skeleton: int = 0
     chunks: int = 0
     points: int = 0
+    tracking: TrackStats | None = None   # when a tracker (MediaPipe) made the skeletons
     started: float = field(default_factory=time.monotonic)
     first_frame: float | None = None
     last_chunk: float | None = None
@@ -72,13 +78,18 @@ class FrameProcessor:
         self.colors = colors
 
     def __call__(self, f: Frame) -> ProcessedFrame:
+        return self.cloud(f, *self.skeleton(f))
+
+    def skeleton(self, f: Frame) -> tuple[np.ndarray, np.ndarray]:
+        """The frame's own skeleton, else the lifter's, else none."""
         if f.joints is not None:
-            joints = np.asarray(f.joints, np.float32)
-            conf = np.asarray(f.joint_conf, np.uint8)
-        elif self.lifter is not None:
-            joints, conf = self.lifter(f)
-        else:
-            joints, conf = np.zeros((self.n_joints, 3), np.float32), np.zeros(self.n_joints, np.uint8)
+            return np.asarray(f.joints, np.float32), np.asarray(f.joint_conf, np.uint8)
+        if self.lifter is not None:
+            return self.lifter(f)
+        return np.zeros((self.n_joints, 3), np.float32), np.zeros(self.n_joints, np.uint8)
+
+    def cloud(self, f: Frame, joints: np.ndarray, conf: np.ndarray) -> ProcessedFrame:
+        """The person's cloud of a frame, with the given skeleton."""
         if joints.shape != (self.n_joints, 3):
             raise SourceError(f"skeleton has shape {joints.shape}, expected ({self.n_joints}, 3)")
         joints = np.where(conf[:, None] > 0, np.nan_to_num(joints, nan=0.0, posinf=0.0, neginf=0.0), 0).astype(np.float32)
@@ -120,8 +131,12 @@ class Recorder:
         self.info = source.info
         self.params = params
         self.joint_set, lifter = skeleton_provider(self.info)
-        self.processor = FrameProcessor(self.info, self.joint_set, lifter, segment, background_m,
-                                        params.voxel_m, params.colors)
+        self.tracker: AsyncTracker | None = None
+        if lifter is not None and (params.track_async or (params.track_async is None and not params.lossless)):
+            self.tracker = AsyncTracker(lifter, len(joint_names(self.joint_set)), params.max_interpolation_s)
+        self.lifter = lifter
+        self.processor = FrameProcessor(self.info, self.joint_set, None if self.tracker else lifter, segment,
+                                        background_m, params.voxel_m, params.colors)
         self.stop = stop or threading.Event()
         self.stats = RecordStats()
         self.take: Take = spool.create(
@@ -174,23 +189,38 @@ class Recorder:
     def _process_loop(self) -> None:
         buf: list[ProcessedFrame] = []
         last_ts = -1
+
+        def emit(pf: ProcessedFrame) -> None:
+            nonlocal buf, last_ts
+            if pf.timestamp_us < last_ts:   # the wire format wants non-decreasing time
+                pf = ProcessedFrame(last_ts, pf.joints, pf.joint_conf, pf.valid, pf.points, pf.colors)
+            last_ts = pf.timestamp_us
+            self.latest = pf
+            self.stats.frames_processed += 1
+            self.stats.frames_with_skeleton += int(pf.valid)
+            self.stats.points += len(pf.points)
+            buf.append(pf)
+            if len(buf) >= self.params.chunk_frames:
+                self._chunks.put(buf)
+                buf = []
+
+        def with_skeleton(ready: list) -> None:
+            for pf, joints, conf in ready:
+                emit(replace(pf, joints=joints, joint_conf=conf, valid=bool(conf.any())))
+
         try:
             while True:
                 f = self._frames.get()
                 if f is None:
                     break
-                pf = self.processor(f)
-                if pf.timestamp_us < last_ts:   # the wire format wants non-decreasing time
-                    pf = ProcessedFrame(last_ts, pf.joints, pf.joint_conf, pf.valid, pf.points, pf.colors)
-                last_ts = pf.timestamp_us
-                self.latest = pf
-                self.stats.frames_processed += 1
-                self.stats.frames_with_skeleton += int(pf.valid)
-                self.stats.points += len(pf.points)
-                buf.append(pf)
-                if len(buf) >= self.params.chunk_frames:
-                    self._chunks.put(buf)
-                    buf = []
+                if self.tracker is not None:
+                    n = self.processor.n_joints
+                    pf = self.processor.cloud(f, np.zeros((n, 3), np.float32), np.zeros(n, np.uint8))
+                    with_skeleton(self.tracker.push(f, pf))
+                else:
+                    emit(self.processor(f))
+            if self.tracker is not None:
+                with_skeleton(self.tracker.finish())
         except Exception as exc:
             self.stats.error = self.stats.error or f"processing failed: {exc}"
             self.stop.set()
@@ -233,8 +263,21 @@ class Recorder:
             for t in threads:
                 t.join()
         finally:
+            extra = {}
+            if self.tracker is not None:
+                self.tracker.close()
+                self.stats.tracking = self.tracker.stats
+            elif self.lifter is not None and getattr(self.lifter, "seconds", None):
+                self.stats.tracking = TrackStats(tracked=self.stats.frames_with_skeleton,
+                                                 without=self.stats.frames_processed - self.stats.frames_with_skeleton,
+                                                 seconds=list(self.lifter.seconds))
+            if self.stats.tracking is not None:
+                first = self.stats.first_frame or self.stats.started
+                extra["skeletons"] = self.stats.tracking.as_dict(max(time.monotonic() - first, 1e-6))
+            if self.lifter is not None and hasattr(self.lifter, "close"):
+                self.lifter.close()
             self.take.finish(dropped_frames=self.stats.frames_dropped, error=self.stats.error,
-                             frames_with_skeleton=self.stats.frames_with_skeleton)
+                             frames_with_skeleton=self.stats.frames_with_skeleton, **extra)
             self.take.unlock()
         return self.stats
 
