@@ -9,6 +9,7 @@ import { KioskPanel } from './kiosk-panel.js';
 import { AnimationsPanel } from './animations-panel.js';
 import { InspectPanel } from './inspect-panel.js';
 import { PublishPanel } from './publish-panel.js';
+import { DownloadPanel } from './download-panel.js';
 import { GraphView } from './graph-view.js';
 import { HeatmapView } from './heatmap-view.js';
 import { TimelineView } from './timeline-view.js';
@@ -31,6 +32,7 @@ class App {
 		this.animations = new AnimationsPanel( editor, this );
 		this.inspect = new InspectPanel( editor, this );
 		this.publish = new PublishPanel( editor );
+		this.download = new DownloadPanel( editor );
 		this.graphView = new GraphView( editor, $( 'graph-view' ) );
 		this.heatmap = new HeatmapView( editor, $( 'heatmap' ), $( 'heatmap-caption' ), $( 'click-mode' ) );
 		this.timeline = new TimelineView( editor, $( 'timelines' ) );
