@@ -61,6 +61,7 @@ class RecordStats:
     tracking: TrackStats | None = None   # when a tracker (MediaPipe) made the skeletons
     started: float = field(default_factory=time.monotonic)
     first_frame: float | None = None
+    last_frame: float | None = None
     last_chunk: float | None = None
     error: str | None = None
 
@@ -163,6 +164,7 @@ class Recorder:
                                           "is the camera plugged in and not used by another program?")
                     continue
                 silent_since = time.monotonic()
+                self.stats.last_frame = silent_since
                 if self.stats.first_frame is None:
                     self.stats.first_frame = silent_since
                 self.stats.frames_read += 1
@@ -273,7 +275,10 @@ class Recorder:
                                                  seconds=list(self.lifter.seconds))
             if self.stats.tracking is not None:
                 first = self.stats.first_frame or self.stats.started
-                extra["skeletons"] = self.stats.tracking.as_dict(max(time.monotonic() - first, 1e-6))
+                last = self.stats.last_frame or time.monotonic()
+                # tracked frames per second of the take (its first to its last camera frame)
+                n = max(self.stats.frames_read, 1)
+                extra["skeletons"] = self.stats.tracking.as_dict(max((last - first) * n / max(n - 1, 1), 1e-6))
             if self.lifter is not None and hasattr(self.lifter, "close"):
                 self.lifter.close()
             self.take.finish(dropped_frames=self.stats.frames_dropped, error=self.stats.error,

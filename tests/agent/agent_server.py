@@ -50,8 +50,10 @@ def no_leftover_agents():
             p.wait(timeout=10)
 
 
-def run_agent(args: list[str], spool: Path, server: LocalServer, **kw) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "kinegraph_capture.cli", *args, "--spool", str(spool)]
+def run_agent(args: list[str], spool: Path, server: LocalServer, python: str | os.PathLike | None = None,
+              **kw) -> subprocess.Popen:
+    """An agent subprocess (``python``: another environment's, e.g. the agent's own with MediaPipe)."""
+    cmd = [str(python or sys.executable), "-m", "kinegraph_capture.cli", *args, "--spool", str(spool)]
     if args[0] in ("record", "replay", "upload", "reupload", "kiosk"):
         cmd += ["--server", server.url, "--token", server.token]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,

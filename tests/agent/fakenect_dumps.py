@@ -101,6 +101,38 @@ def synthetic_take(n: int, cal: FreenectCalibration) -> dict:
     return {k: np.stack(v) for k, v in out.items()}
 
 
+def depth_camera_view(depth_rgb_mm: np.ndarray, cal: FreenectCalibration) -> np.ndarray:
+    """What the depth camera sees of a scene given as depth on the colour grid: every colour pixel's
+    point, moved to the depth camera a baseline away and splatted over the 2x2 depth pixels around
+    its projection (the depth camera's pixels are smaller), nearest wins."""
+    v, u = np.nonzero(depth_rgb_mm)
+    z = depth_rgb_mm[v, u].astype(np.float64)
+    x = (u - cal.rgb_cx) * z / cal.rgb_f + cal.baseline_m * 1000.0
+    y = (v - cal.rgb_cy) * z / cal.rgb_f
+    ud, vd = x * cal.depth_f / z + cal.depth_cx, y * cal.depth_f / z + cal.depth_cy
+    out = np.full(H * W, 65535, np.uint16)
+    for du in (0, 1):
+        for dv in (0, 1):
+            ui, vi = np.floor(ud).astype(np.int64) + du, np.floor(vd).astype(np.int64) + dv
+            ok = (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
+            np.minimum.at(out, vi[ok] * W + ui[ok], z[ok].astype(np.uint16))
+    out[out == 65535] = 0
+    return out.reshape(H, W)
+
+
+def write_photo_dump(folder: str, n: int) -> None:
+    """Run in the agent's environment (the scene needs OpenCV's GrabCut): the photographed person
+    moving sideways (kinegraph_capture.photo) as a Kinect v1 dump of ``n`` frames."""
+    from kinegraph_capture.photo import PhotoScene
+    cal = FreenectCalibration()
+    scene = PhotoScene(cal.rgb_intrinsics())
+    views = []
+    for i in range(n):
+        depth, rgb, _ = scene.frame(i)
+        views.append((depth_camera_view(depth, cal), rgb))
+    write_dump(Path(folder), views, cal, accel_counts=(0, 819, 0))
+
+
 def read_dump_frames(dump: str, out: str) -> None:
     """Run in a child process (fakenect replays one dump per process): every frame through
     :class:`FreenectSource` into ``out`` (.npz) with the device description."""
@@ -131,4 +163,7 @@ def read_dump_frames(dump: str, out: str) -> None:
 
 
 if __name__ == "__main__":
-    read_dump_frames(sys.argv[1], sys.argv[2])
+    if sys.argv[1] == "photo":
+        write_photo_dump(sys.argv[2], int(sys.argv[3]))
+    else:
+        read_dump_frames(sys.argv[1], sys.argv[2])
