@@ -7,6 +7,9 @@ take against the 30 fps target (``fps``: frames stored per second between the fi
 last stored chunk; ``end_to_end_fps``: all frames over the whole run, including the last
 chunk's latency), frames dropped by the agent, the agent's own rate into the spool, points per
 frame, megabytes per second, and how long after the end of the take the last chunk was stored.
+
+``run_tracking_bench``: the skeleton rate MediaPipe keeps beside the depth rate (the ``tracking:``
+line of ``kinegraph-capture bench``).
 """
 
 from __future__ import annotations
@@ -89,6 +92,46 @@ def _measure(server: str, token: str, seconds: float, spool_dir: Path) -> dict:
         "put_ms_median": round(1000 * float(np.median(up.put_seconds)), 1) if up.put_seconds else 0.0,
         "chunk_mb": round(size / 1e6 / max(m["last_seq"] + 1, 1), 2),
     }
+
+
+def run_tracking_bench(seconds: float, photo: str | None = None) -> dict:
+    """Skeleton rate beside depth rate: a 30 fps RGB-D camera showing a real person (the installed
+    photograph, :mod:`kinegraph_capture.photo`) feeds the recorder with MediaPipe tracking
+    asynchronously, as in a live take. Figures: depth frames into the spool per second
+    (``depth_fps``), frames MediaPipe tracked per second (``tracked_fps``), how many were
+    interpolated, MediaPipe's median time per tracked frame, frames dropped.
+
+    Returns ``{"mediapipe": "unavailable", "why": ...}`` when MediaPipe or the photograph is missing.
+    """
+    from .frames import DeviceInfo, Frame
+    from .photo import PhotoScene, find_photo
+    from .sources.freenect import FreenectCalibration
+    from .trackers import mediapipe_available
+    if not mediapipe_available():
+        return {"mediapipe": "unavailable", "why": "not installed here (the agent's own environment: make agent)"}
+    if photo is None and find_photo() is None:
+        return {"mediapipe": "unavailable", "why": "no photograph of a person (make agent installs one, or --photo)"}
+    k = FreenectCalibration().rgb_intrinsics()
+    scene = PhotoScene(k, photo=photo)
+    n = 2 * scene.p.swing_frames
+    frames = []
+    for i in range(n):
+        d, c, _ = scene.frame(i)
+        frames.append(Frame(i, 0, d, color=c))
+    info = DeviceInfo(kind="photo", uri="photo", name="photographed person", vendor="kinegraph", sensor="kinect_v1",
+                      fps=TARGET_FPS, intrinsics=k, has_color=True, joint_set=None)
+    src = LoopSource(frames, info, seconds)
+    src.open()
+    with tempfile.TemporaryDirectory(prefix="kg-track-bench-") as tmp:
+        rec = Recorder(src, Spool(tmp), "tracking bench", RecordParams(track_async=True))
+        stats = rec.run()
+    t = stats.tracking
+    span = max((stats.last_frame or time.monotonic()) - (stats.first_frame or stats.started), 1e-6)
+    span *= stats.frames_read / max(stats.frames_read - 1, 1)
+    return {"depth_fps": stats.frames_processed / span, "tracked_fps": t.tracked / span, "target_fps": int(TARGET_FPS),
+            "tracked": t.tracked, "interpolated": t.interpolated, "without_skeleton": t.without,
+            "mediapipe_ms": round(1000 * float(np.median(t.seconds)), 1) if t.seconds else 0.0,
+            "dropped": stats.frames_dropped, "frames": stats.frames_processed}
 
 
 def run_bench(quick: bool = False, seconds: float | None = None, server: str | None = None,

@@ -86,14 +86,27 @@ def cmd_devices(args) -> int:
                       f"  fx={i.intrinsics.fx:.1f}")
         except SourceError as exc:
             print(f"  openni:{uri}  (cannot open: {exc})")
+    print("Kinect v1 through libfreenect (no OpenNI2 driver needed):")
+    try:
+        from .sources.freenect import count_devices
+        n = count_devices()
+        for i in range(n):
+            print(f"  freenect:{i}  Kinect v1 (Xbox 360), 640x480 depth registered to colour, tilt/accelerometer")
+        if not n:
+            print("  none plugged in (its own power adapter; Debian's udev rule gives the plugdev group access)")
+    except SourceError as exc:
+        print(f"  (libfreenect unavailable: {exc})")
     print("other sources:")
     print("  synthetic               a rendered person lifting the arms (carries its skeleton)")
     print("  synthetic:depth-only    the same without skeleton")
+    print("  fakenect:<folder>       a libfreenect dump (fakenect-record's INDEX.txt + files) replayed as a Kinect v1")
     print("  <file>.oni              an OpenNI2 recording replayed as a device")
     print("  <file>.npz | <folder>   a recorded depth (+ skeleton, + colour) sequence")
     print("skeleton trackers:")
     print(f"  NiTE2 user tracker: {'available' if nite_available() else 'not installed (libNiTE2.so; set NITE2_REDIST64)'}")
     print(f"  MediaPipe Pose:     {'available' if mediapipe_available() else 'not installed (mediapipe==0.10.21, needs numpy<2)'}")
+    if not mediapipe_available():
+        print("                      the agent's own environment has it: make agent, then capture-agent/.venv/bin/kinegraph-capture")
     return 0
 
 
@@ -323,9 +336,14 @@ def cmd_kiosk(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import format_line, run_bench
-    figures = run_bench(quick=args.quick, seconds=args.seconds, server=args.server, token=args.token)
-    print(format_line("capture", figures), flush=True)
+    from .bench import format_line, run_bench, run_tracking_bench
+    if args.photo is not None and not Path(args.photo).is_file():
+        raise CLIError(f"--photo {args.photo}: no such file")
+    if not args.tracking_only:
+        figures = run_bench(quick=args.quick, seconds=args.seconds, server=args.server, token=args.token)
+        print(format_line("capture", figures), flush=True)
+    track = run_tracking_bench(args.seconds or (3.0 if args.quick else 10.0), photo=args.photo)
+    print(format_line("tracking", track), flush=True)
     return 0
 
 
@@ -335,7 +353,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("devices", help="list OpenNI2 devices, other sources and skeleton trackers")
     p.set_defaults(func=cmd_devices)
     p = sub.add_parser("record", help="record a take from a camera into the spool (and upload it live)")
-    p.add_argument("--source", default="openni", help="openni, openni:<uri>, synthetic, a .oni file or a recording")
+    p.add_argument("--source", default="openni", help="openni, openni:<uri>, freenect, freenect:<n>, fakenect:<dump>, "
+                   "synthetic, a .oni file or a recording")
     p.add_argument("--seconds", type=float, default=None, help="length of the take (default: until Enter)")
     p.add_argument("--countdown", type=float, default=3, help="seconds of countdown before recording")
     p.add_argument("--empty-scene", type=float, default=0, metavar="S",
@@ -343,7 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     _record_args(p)
     p.set_defaults(func=cmd_record)
     p = sub.add_parser("replay", help="replay a recording (.oni, .npz, folder) into a take, every frame")
-    p.add_argument("recording", help="path of the recording")
+    p.add_argument("recording", help="path of the recording (.oni, .npz, folder) or fakenect:<dump folder>")
     _record_args(p)
     p.set_defaults(func=cmd_replay)
     for name, func, help_ in (("upload", cmd_upload, "upload spooled takes (default: all not yet uploaded); resumes"),
@@ -357,7 +376,8 @@ def build_parser() -> argparse.ArgumentParser:
     _common(p, upload=False)
     p.set_defaults(func=cmd_status)
     p = sub.add_parser("kiosk", help="stay connected: the editor starts and stops named takes (live preview in the editor)")
-    p.add_argument("--source", default="openni", help="openni, openni:<uri>, synthetic, a .oni file or a recording")
+    p.add_argument("--source", default="openni", help="openni, openni:<uri>, freenect, freenect:<n>, fakenect:<dump>, "
+                   "synthetic, a .oni file or a recording")
     p.add_argument("--kiosk-name", default=socket.gethostname(), help="name shown in the editor (default: host name)")
     p.add_argument("--chunk-frames", type=int, default=RecordParams.chunk_frames, help="frames per chunk")
     p.add_argument("--voxel", type=float, default=0.0, metavar="M", help="voxel downsampling of clouds in metres (0: off)")
@@ -366,11 +386,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="first capture S seconds of the empty scene as the background model")
     _common(p)
     p.set_defaults(func=cmd_kiosk)
-    p = sub.add_parser("bench", help="capture-to-server throughput of 640x480 clouds (prints 'capture: fps=...')")
+    p = sub.add_parser("bench", help="capture-to-server throughput of 640x480 clouds ('capture: fps=...') and the "
+                                     "tracked skeleton rate beside the depth rate ('tracking: depth_fps=... tracked_fps=...')")
     p.add_argument("--quick", action="store_true", help="a shorter run")
     p.add_argument("--seconds", type=float, default=None, help="length of the measured run")
     p.add_argument("--server", help="measure against this server (default: start 'kinegraph serve' on loopback)")
     p.add_argument("--token", help="agent token for --server")
+    p.add_argument("--tracking-only", action="store_true",
+                   help="only the skeleton rate (MediaPipe on a photographed person) beside the depth rate")
+    p.add_argument("--photo", help="photograph for the tracking figures (default: the one 'make agent' installs)")
     p.set_defaults(func=cmd_bench)
     return parser
 

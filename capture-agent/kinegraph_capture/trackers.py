@@ -33,8 +33,9 @@ class NoSkeletonSource(RuntimeError):
 REFUSAL = ("{what} has no skeleton stream and no skeleton tracker is available, so a take would "
            "hold no motion. Install one of: NiTE2 (libNiTE2.so from the NiTE 2.2 redist; set "
            "NITE2_REDIST64 to its folder) for depth-only cameras, or mediapipe==0.10.21 (in the "
-           "agent's own environment: it needs numpy<2) together with a camera that has a colour "
-           "stream registered to depth.")
+           "agent's own environment, since it needs numpy<2: 'make agent' builds capture-agent/.venv; run "
+           "capture-agent/.venv/bin/kinegraph-capture) together with a camera that has a colour "
+           "stream registered to depth (a Kinect v1: --source freenect).")
 
 
 def mediapipe_available() -> bool:

@@ -6,7 +6,8 @@ RGB-D frame 2.5 m from a Kinect v1's colour camera (kinegraph_capture.photo). Th
 lie on him, and the lifted Kinect v1 joints must be a person's: bone lengths of an adult, both
 sides alike, his left on his left, head above shoulders above hips above knees above ankles, every
 mapped joint confidently tracked, all on his body's depth. Also measured: MediaPipe's time per
-frame in video mode (as a take runs it) on this machine's cores.
+frame in video mode (as a take runs it) on this machine's cores, and the tracked rate
+``kinegraph-capture bench`` prints beside the depth rate.
 """
 
 from __future__ import annotations
@@ -86,3 +87,16 @@ def test_mediapipe_time_per_frame_in_video_mode(probe):
           f"video mode median {ms} ms, p90 {probe['video_ms_p90']} ms = {1000 / ms:.1f} fps alone")
     assert probe["video_found"] == probe["video_frames"]   # tracked on every frame of the moving scene
     assert 0 < ms < probe["still_ms"] * 2
+
+
+def test_bench_prints_the_tracked_skeleton_rate_beside_the_depth_rate(agent_py):  # noqa: F811
+    r = subprocess.run([str(agent_py), "-m", "kinegraph_capture.cli", "bench", "--tracking-only", "--seconds", "2"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    line = next(x for x in r.stdout.splitlines() if x.startswith("tracking: "))
+    print(line)
+    f = dict(kv.split("=", 1) for kv in line[len("tracking: "):].split())
+    depth, tracked = float(f["depth_fps"]), float(f["tracked_fps"])
+    assert 0 < tracked <= depth <= 31 and int(f["target_fps"]) == 30
+    assert int(f["tracked"]) + int(f["interpolated"]) + int(f["without_skeleton"]) == int(f["frames"])
+    assert int(f["tracked"]) >= 3 and float(f["mediapipe_ms"]) > 0
