@@ -9,7 +9,7 @@ PIP   := $(VENV)/bin/pip
 AGENT_VENV := capture-agent/.venv
 AGENT_PY   := $(AGENT_VENV)/bin/python
 DATA  ?= data
-APT_PACKAGES := libusb-1.0-0 libopenni2-dev chromium blender python3-numpy ffmpeg fonts-noto-cjk libfreenect0.5
+APT_PACKAGES := libusb-1.0-0 libopenni2-dev chromium blender python3-numpy ffmpeg fonts-noto-cjk libfreenect0.5 libgl1 libglib2.0-0
 
 .PHONY: run test setup system python agent node services clean
 
@@ -22,7 +22,8 @@ test: setup services
 
 setup: system python agent node
 
-# Debian packages: libusb for open3d-cpu, OpenNI2 and libfreenect (Kinect v1) for the capture agent, Chromium for
+# Debian packages: libusb for open3d-cpu, OpenNI2 and libfreenect (Kinect v1, with fakenect) for the capture agent,
+# libGL and GLib for the OpenCV that MediaPipe brings into the agent's environment, Chromium for
 # browser tests, Blender + python3-numpy (its glTF add-on) and ffmpeg for the export tests, Noto CJK so Japanese renders.
 system:
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
