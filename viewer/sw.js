@@ -9,6 +9,11 @@ const APP_CACHE = 'kinegraph-app-v1';
 const DATA_CACHE = 'kinegraph-data-v1';
 const APP_FILES = [
 	'styles.css',
+	'manifest.webmanifest',
+	'icons/icon.svg',
+	'icons/icon-192.png',
+	'icons/icon-512.png',
+	'icons/icon-512-maskable.png',
 	'src/app.js',
 	'src/player.js',
 	'src/cloud-view.js',

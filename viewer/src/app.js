@@ -47,6 +47,11 @@ const state = {
 	stepMs: null, // its part in the player's step and CloudView.showFrame (choosing and copying the frame)
 	renderMs: null, // its part in renderer.render (three.js and the WebGL calls, which can wait for the GPU process)
 	arrivalMs: null, // per arrived block: time in the viewer's block handling (GPU-side setup)
+	wakeLock: 'off', // Screen Wake Lock while playing: 'held' | 'off' | 'unsupported' | 'refused'
+	attract: false, // the attract mode is touring the motions (nobody touched the screen for attractAfterS)
+	attractAfterS: 0, // seconds without a touch before the tour starts (0: never); ?attract=SECONDS
+	attractDwellS: 0, // seconds the tour shows each motion once it has arrived; ?attract_dwell=SECONDS
+	attractRequests: 0, // motions the tour asked for so far
 };
 const STAT_CAPACITY = 1 << 15; // samples kept per figure (18 minutes at 30 fps); later ones only count
 
@@ -120,6 +125,19 @@ $( 'scan' ).textContent = t.scan;
 $( 'scanner-close' ).textContent = t.close;
 $( 'hint' ).textContent = t.hint;
 $( 'status' ).textContent = t.loading;
+$( 'attract' ).textContent = t.attract;
+
+// kiosk settings from the link (?attract=90&attract_dwell=8): seconds without a touch before the
+// attract tour starts (0 = never), seconds it shows each motion
+function seconds( name, fallback, max ) {
+
+	const v = Number( new URLSearchParams( location.search ).get( name ) );
+	return new URLSearchParams( location.search ).has( name ) && Number.isFinite( v ) && v >= 0 ? Math.min( v, max ) : fallback;
+
+}
+
+state.attractAfterS = seconds( 'attract', 60, 86400 );
+state.attractDwellS = seconds( 'attract_dwell', 8, 3600 );
 
 // ---------------------------------------------------------------- offline support
 // registered once the first loop plays, so its install does not compete with the first frames
@@ -463,7 +481,9 @@ function handleBlock( i, p ) {
 		state.phase = 'playing';
 		state.playingMs = performance.now();
 		last = performance.now();
+		lastTouch = performance.now();
 		requestAnimationFrame( tick );
+		holdWakeLock();
 		registerServiceWorker();
 		// keep the page itself for an offline reload (the service worker serves it from the cache)
 		fetch( location.href ).then( ( r ) => r.ok && cachePut( location.href, r ) ).catch( () => {} );
@@ -510,16 +530,16 @@ let pendingName = '';
 // Steps until the figure shows the first frame of the motion asked for, from the player's state
 // (not the request's answer less the frames played since: a plan made again when blocks arrive may
 // take a quicker route): the planned transition's countdown plus the steps from its first frame to
-// the target's along the route (PlaybackModel.stepsToFirstFrame); inside a transition of the route,
+// the target's along the route (PlaybackModel.stepsToReach); inside a transition of the route,
 // that figure less its frames shown. Right after a request it is frameWaitFrames. null: no plan yet.
 function framesToTarget() {
 
 	const md = player.model;
 	const b = player.target;
 	if ( b < 0 ) return null;
-	if ( player.planned >= 0 ) return player.countdown + md.stepsToFirstFrame[ b ][ player.planned ];
+	if ( player.planned >= 0 ) return player.countdown + md.stepsToReach[ b ][ player.planned ];
 	const e = player.currentEdge;
-	if ( ! player.standing && e >= 0 && e < md.transitionCount && md.stepsToFirstFrame[ b ][ e ] < Infinity ) return Math.max( 0, md.stepsToFirstFrame[ b ][ e ] - player.spliceFrame );
+	if ( ! player.standing && e >= 0 && e < md.transitionCount && md.stepsToReach[ b ][ e ] < Infinity ) return Math.max( 0, md.stepsToReach[ b ][ e ] - player.spliceFrame );
 	return null;
 
 }
@@ -535,6 +555,16 @@ function updateButtons() {
 		b.classList.toggle( 'loading', ! pkg.motionReady( i ) );
 		b.setAttribute( 'aria-pressed', String( i === here ) );
 		b.disabled = i !== here && ! player.canReach( i );
+		// say why a motion cannot be asked for (a disabled button alone does not): still loading,
+		// or no route from here yet (its transitions are loading) or at all (everything is here)
+		const note = ! pkg.motionReady( i ) ? t.loadingMotion : b.disabled ? ( pkg.loadedCount < state.blocks ? t.notYet : t.notFromHere ) : '';
+		if ( b.dataset.note !== note ) {
+
+			if ( note ) b.dataset.note = note;
+			else delete b.dataset.note;
+			b.title = note;
+
+		}
 
 	} );
 	if ( player.pending ) {
@@ -569,6 +599,7 @@ function drawFrame() {
 function tick( now ) {
 
 	requestAnimationFrame( tick );
+	attractCheck( performance.now() ); // the clock touches are timed with (rAF's timestamp may lag it)
 	const dt = Math.min( 0.25, ( now - last ) / 1000 );
 	if ( last > 0 ) record( state.gapMs, now - last );
 	last = now;
@@ -637,12 +668,139 @@ function resize() {
 }
 
 window.addEventListener( 'resize', resize );
-$( 'pause' ).onclick = () => {
+function setPaused( paused ) {
 
-	state.paused = ! state.paused;
+	state.paused = paused;
 	$( 'pause' ).textContent = state.paused ? t.play : t.pause;
+	if ( paused ) releaseWakeLock();
+	else holdWakeLock();
 
-};
+}
+
+$( 'pause' ).onclick = () => setPaused( ! state.paused );
+
+// ---------------------------------------------------------------- kiosk: wake lock, attract mode
+// The screen stays on while the figure plays (Screen Wake Lock); paused or hidden, it may dim.
+// The browser drops the lock when the page is hidden; it is asked for again when it is shown.
+let wakeLock = null;
+let wakeAsking = false;
+
+async function holdWakeLock() {
+
+	if ( ! ( 'wakeLock' in navigator ) ) {
+
+		state.wakeLock = 'unsupported';
+		return;
+
+	}
+
+	if ( wakeLock || wakeAsking || state.paused || state.phase !== 'playing' || document.visibilityState !== 'visible' ) return;
+	wakeAsking = true;
+	try {
+
+		const lock = await navigator.wakeLock.request( 'screen' );
+		if ( state.paused || document.visibilityState !== 'visible' ) {
+
+			lock.release().catch( () => {} );
+			return;
+
+		}
+
+		wakeLock = lock;
+		state.wakeLock = 'held';
+		lock.addEventListener( 'release', () => {
+
+			if ( wakeLock !== lock ) return;
+			wakeLock = null;
+			state.wakeLock = 'off';
+
+		} );
+
+	} catch {
+
+		state.wakeLock = 'refused'; // no permission, low battery, or not allowed here: playing goes on
+
+	} finally {
+
+		wakeAsking = false;
+
+	}
+
+}
+
+function releaseWakeLock() {
+
+	if ( ! wakeLock ) return;
+	const lock = wakeLock;
+	wakeLock = null;
+	state.wakeLock = 'off';
+	lock.release().catch( () => {} );
+
+}
+
+document.addEventListener( 'visibilitychange', () => {
+
+	if ( document.visibilityState === 'visible' ) holdWakeLock();
+
+} );
+
+// Attract mode: after attractAfterS without a touch, the figure tours the motions through the
+// graph (each reachable motion in turn, shown attractDwellS once it has arrived); any touch, key
+// or wheel hands control back at once (a tap on a button then asks for that motion as usual).
+let lastTouch = performance.now();
+let attractSettled = - 1; // when the tour's last request arrived (-1: on its way)
+
+function touched() {
+
+	lastTouch = performance.now();
+	if ( state.attract ) {
+
+		state.attract = false;
+		$( 'attract' ).hidden = true;
+
+	}
+
+}
+
+for ( const type of [ 'pointerdown', 'touchstart', 'keydown', 'wheel' ] ) window.addEventListener( type, touched, { capture: true, passive: true } );
+
+function attractCheck( now ) {
+
+	if ( ! state.attract ) {
+
+		if ( state.attractAfterS <= 0 || state.phase !== 'playing' || now - lastTouch < state.attractAfterS * 1000 ) return;
+		state.attract = true;
+		$( 'attract' ).hidden = false;
+		if ( state.paused ) setPaused( false );
+		attractSettled = now - state.attractDwellS * 1000; // the first hop at once
+
+	}
+
+	if ( player.pending ) {
+
+		attractSettled = - 1;
+		return;
+
+	}
+
+	if ( attractSettled < 0 ) attractSettled = now;
+	if ( now - attractSettled < state.attractDwellS * 1000 ) return;
+	const n = buttons.length;
+	const here = player.heading;
+	for ( let k = 1; k < n; k ++ ) {
+
+		const i = ( here + k ) % n;
+		if ( ! player.canReach( i ) ) continue;
+		requestMotion( i );
+		state.attractRequests ++;
+		attractSettled = - 1;
+		return;
+
+	}
+
+	attractSettled = now; // nothing reachable yet (still loading): try again after a dwell
+
+}
 $( 'reset' ).onclick = () => {
 
 	if ( controls ) placeCamera(); // in front of the figure where it is now
@@ -700,6 +858,7 @@ $( 'scanner-close' ).onclick = () => {
 // ---------------------------------------------------------------- test hooks
 api.request = ( id ) => {
 
+	touched(); // a script asking (tests, a kiosk's own controller) is in control as a touch is
 	const i = pkg.motionIndex.get( id );
 	if ( i === undefined ) throw new Error( `no motion ${ id }` );
 	requestMotion( i );

@@ -25,6 +25,9 @@ export const MESSAGES = {
 		scanNotOurs: 'This code is not a kinegraph viewer link.',
 		retry: 'Try again',
 		hint: 'Drag to turn · pinch to zoom · two fingers to move',
+		attract: 'Touch the screen to choose a motion',
+		notYet: 'not reachable yet — loading',
+		notFromHere: 'not reachable from here',
 	},
 	ja: {
 		loading: '読み込み中…',
@@ -50,6 +53,9 @@ export const MESSAGES = {
 		scanNotOurs: 'このコードは kinegraph ビューアのリンクではありません。',
 		retry: '再試行',
 		hint: 'ドラッグで回転・ピンチで拡大・2 本指で移動',
+		attract: '画面にふれて動きを選んでください',
+		notYet: 'まだ移れません(読み込み中)',
+		notFromHere: 'ここからは移れません',
 	},
 };
 

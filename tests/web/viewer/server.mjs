@@ -7,7 +7,8 @@ import { join, extname, normalize } from 'node:path';
 import { REPO } from './fixture.mjs';
 
 const VIEWER = join( REPO, 'viewer' );
-const TYPES = { '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8', '.css': 'text/css', '.json': 'application/json', '.bin': 'application/octet-stream' };
+const TYPES = { '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8', '.css': 'text/css', '.json': 'application/json', '.bin': 'application/octet-stream',
+	'.webmanifest': 'application/manifest+json', '.png': 'image/png', '.svg': 'image/svg+xml' };
 
 /**
  * @param {object} shares token -> { dir, name, motions: [{id, name}], revoked }
