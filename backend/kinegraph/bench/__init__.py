@@ -15,4 +15,5 @@ BENCHMARKS: dict[str, str] = {
     "load": "kinegraph.bench.load",
     "finish": "kinegraph.bench.finish",
     "soak": "kinegraph.bench.soak",
+    "export": "kinegraph.bench.export",
 }
