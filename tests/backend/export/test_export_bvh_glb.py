@@ -141,3 +141,41 @@ def test_blender_imports_the_glb(result, tmp_path, blender):
         assert (end - start) / fps_b == pytest.approx((lengths[c] - 1) / 30.0, abs=0.05), c
     (mesh,) = info["meshes"]
     assert mesh["skinned"] and mesh["vertices"] == rep["vertices"] and mesh["groups"] >= 19
+
+
+def test_state_machine_times_point_at_the_players_frames(result, tmp_path):
+    export_result(result, "glb", tmp_path / "g.glb")
+    sm = json.loads((tmp_path / "g.statemachine.json").read_text())
+    states = {s["name"]: s for s in sm["states"]}
+    fps = sm["fps"]
+    assert sm["initial"] in states and states[sm["initial"]]["loop"]
+    kinds = [t["kind"] for t in sm["transitions"]]
+    assert kinds.count("transition") == len(result.transitions)
+    for tr in sm["transitions"]:
+        src, dst = states[tr["from"]], states[tr["to"]]
+        if tr["kind"] != "transition":
+            continue
+        t = result.transitions[tr["index"]]
+        n = int(result.transition_splices[tr["index"]].n)
+        # leaving: the source clip's frame at exit_time is the first one the transition stands in for
+        assert round(src["first_frame"] + tr["exit_time_s"] * fps) == t.from_frame - n + 1
+        assert 0 <= tr["exit_time_s"] <= src["duration_s"] + 1e-9
+        # landing: the target clip goes on at the first captured frame after the splice
+        assert round(dst["first_frame"] + tr["entry_offset_s"] * fps) == t.to_frame + n
+        assert tr["duration_s"] == pytest.approx(2 * n / fps)
+        assert (tr["clip"] is None) == (n == 0)
+
+
+def test_cli_export_says_what_is_wrong(real_graph_dir, tmp_path, capsys):
+    from kinegraph.cli import main
+
+    assert main(["export", str(real_graph_dir), "--format", "bvh", "--out", str(tmp_path / "a.bvh"), "--motion", "m5"]) == 2
+    assert "unknown motion id 'm5'" in capsys.readouterr().err
+    assert main(["export", str(real_graph_dir), "--format", "bvh", "--out", str(tmp_path / "a.bvh"), "--route", ","]) == 2
+    assert "--route is empty" in capsys.readouterr().err
+    assert main(["export", str(tmp_path), "--format", "glb", "--out", str(tmp_path / "a.glb")]) == 2
+    assert "no graph.json" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+    assert main(["export", str(real_graph_dir), "--format", "bvh", "--out", str(tmp_path / "r.bvh"), "--route", "m2,m1"]) == 0
+    out = capsys.readouterr().out
+    assert "route_m2_m1" in out and "median" in out and (tmp_path / "r.bvh").is_file()
