@@ -19,7 +19,7 @@ FROM python:3.11-slim-bookworm
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 \
     KINEGRAPH_VIEWER_DIR=/app/viewer KINEGRAPH_FRONTEND_DIR=/app/frontend KINEGRAPH_DATA_DIR=/data
 RUN apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-      libgomp1 && rm -rf /var/lib/apt/lists/*
+      libgomp1 ffmpeg && rm -rf /var/lib/apt/lists/*
 WORKDIR /app
 COPY backend/requirements.txt backend/requirements.txt
 RUN pip install -r backend/requirements.txt
