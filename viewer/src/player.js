@@ -540,11 +540,12 @@ export class PlaybackModel {
 
 		this._ranges();
 		this.bestTotal = INF; // the sum of the last `best` call
-		// per target b: least steps from each transition's first shown frame until b is reached
-		// (G_b of the spec), and the next transition of the route after each one (-1: into b)
+		// per target b: least steps from each transition's first shown frame until b is reached,
+		// i.e. b's first frame is shown (G_b of the spec), and the next transition of the route
+		// after each one (-1: into b)
 		this.stepsToReach = [];
 		this.nextOnRoute = [];
-		this.stepsToFirstFrame = []; // the same until b's first frame, along that route
+		this.stepsToLoop = []; // steps until b's loop, along that route
 		for ( let b = 0; b < M; b ++ ) this._routes( b );
 
 	}
@@ -606,7 +607,7 @@ export class PlaybackModel {
 
 	}
 
-	/** Steps from transition k's first shown frame until its target is reached (its loop, or its first frame without one). */
+	/** Steps from transition k's first shown frame until its target's loop (its first frame without one): it lands and plays into the loop. */
 	goal( k ) {
 
 		const b = this.edgeTarget[ k ];
@@ -626,7 +627,7 @@ export class PlaybackModel {
 
 	// Dijkstra backwards from the transitions into b: G_b, the route's next transition (the
 	// lowest-index minimiser, as a plan made at the end of the transition chooses) and the steps
-	// until b's first frame along that route (Python: PlaybackModel._routes)
+	// until b's loop along that route (Python: PlaybackModel._routes)
 	_routes( b ) {
 
 		const T = this.transitionCount;
@@ -637,7 +638,7 @@ export class PlaybackModel {
 		const heap = new MinHeap();
 		for ( const k of this.transitionsInto[ b ] ) {
 
-			g[ k ] = this.goal( k );
+			g[ k ] = this.edgeHalfWidth[ k ];
 			heap.push( g[ k ], k );
 
 		}
@@ -668,16 +669,16 @@ export class PlaybackModel {
 
 		}
 
-		const frame = new Float64Array( T ).fill( INF );
+		const loop = new Float64Array( T ).fill( INF );
 		for ( const i of order ) { // a transition's next one was popped before it
 
-			frame[ i ] = this.edgeTarget[ i ] === b ? this.edgeHalfWidth[ i ] : g[ i ] - g[ next[ i ] ] + frame[ next[ i ] ];
+			loop[ i ] = this.edgeTarget[ i ] === b ? this.goal( i ) : g[ i ] - g[ next[ i ] ] + loop[ next[ i ] ];
 
 		}
 
 		this.stepsToReach.push( g );
 		this.nextOnRoute.push( next );
-		this.stepsToFirstFrame.push( frame );
+		this.stepsToLoop.push( loop );
 
 	}
 
@@ -747,8 +748,9 @@ export class PlaybackModel {
 	/**
 	 * The plan of a request for motion b made standing at (m, f) r steps ahead; null when b
 	 * cannot be reached from there, else { transition, wait, firstWait, frameWait, route }: the
-	 * first transition, steps until b's loop (its first frame without a loop), until that
-	 * transition's first frame, until b's first frame, and the transition indices of the route.
+	 * first transition, steps until b's loop (its first frame without a loop) along the route,
+	 * until that transition's first frame, until b's first frame (what the plan minimises), and
+	 * the transition indices of the route.
 	 */
 	plan( b, m, f, r = 0, available = null ) {
 
@@ -757,9 +759,9 @@ export class PlaybackModel {
 		const total = this.bestTotal;
 		return {
 			transition: u,
-			wait: total,
+			wait: total - this.stepsToReach[ b ][ u ] + this.stepsToLoop[ b ][ u ],
 			firstWait: r + this.wait( m, f, this.edgeEntry[ u ] ),
-			frameWait: total - this.stepsToReach[ b ][ u ] + this.stepsToFirstFrame[ b ][ u ],
+			frameWait: total,
 			route: this.route( b, u ),
 		};
 
@@ -798,8 +800,8 @@ export class PlaybackModel {
 
 			const u = this.best( b, a, f, r );
 			if ( u < 0 ) return;
-			wait[ i ] = this.bestTotal;
-			frameWait[ i ] = this.bestTotal - this.stepsToReach[ b ][ u ] + this.stepsToFirstFrame[ b ][ u ];
+			wait[ i ] = this.bestTotal - this.stepsToReach[ b ][ u ] + this.stepsToLoop[ b ][ u ];
+			frameWait[ i ] = this.bestTotal;
 			first[ i ] = u;
 
 		} );

@@ -14,8 +14,8 @@ components are added.
 exercise poses match no other motion under the threshold, and the only ways out of a loop are at
 the rest stance seconds after it. While the median or worst switch latency (over ordered pairs
 whose source has a loop: where an idle player spends its time) exceeds ``bridges.latency_median_s``
-or ``bridges.latency_worst_s``, ``add_shortcuts`` adds the bridge out of a loop that most shortens
-the waits of that loop's tap moments, among candidates above the threshold and under
+or ``bridges.latency_worst_s``, ``add_shortcuts`` adds the bridge out of a loop that most lowers
+the graph's excess over those targets, among candidates above the threshold and under
 ``bridges.shortcut_max_cost_per_joint``, as long as bridges stay within ``bridges.max_share`` of
 all transitions and each one improves the figures.
 
@@ -41,6 +41,11 @@ from kinegraph.motion.playback import model_of
 from kinegraph.motion.quality import accel_reference, seam_jerk
 from kinegraph.motion.splice import make_splice
 from kinegraph.motion.transitions import Query, Transition, motion_ranges, pair_search
+
+#: Candidates per loop (the best by the wait they save) tried on the graph's figures in each round
+#: of ``add_shortcuts``. 2 rather than 1: the second best often helps more pairs onward (on four
+#: Kinder-Gator adults 1 left p888 with 5 bridges where 2 found 12 that help); more costs build time.
+_TRIALS_PER_LOOP = 2
 
 __all__ = ["bridge_half_width", "rest_frames", "components", "bridge_queries", "add_bridges", "add_shortcuts"]
 
@@ -301,8 +306,10 @@ def add_shortcuts(
     (``bridges.latency_median_s``, ``latency_worst_s``) are missed (module docstring); sorted by
     (source, target, from_frame).
 
-    Each round takes the loop whose ordered pairs miss the targets most, and adds its candidate
-    that most shortens its tap moments' waits, if that lowers the graph's total excess.
+    Each round scores every candidate out of each loop whose ordered pairs miss the targets by how
+    much it shortens that loop's tap moments' waits, tries the ``_TRIALS_PER_LOOP`` best of every
+    such loop on the graph's figures, and adds the one that lowers the total excess most; it stops
+    when none lowers it or the bridge budget is spent.
     """
     bp = params.bridges
     trans = list(transitions)
@@ -348,23 +355,13 @@ def add_shortcuts(
                for a in looped}
         return sum(per.values()), per
 
-    model = model_of(n_frames, loops, trans, params.splice.n)
-    total, per = excess_of(model)
-    tried: set[int] = set()
-    while total > 0:
-        check(cancel, "shortcuts")
-        if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (len(trans) + 1):
-            break
-        todo = [a for a in looped if per[a] > 0 and a not in tried]
-        if not todo:
-            break
-        a = max(todo, key=lambda k: (per[k], -k))
+    def _scored(a: int) -> list[Transition]:
         # score a's candidates by how much they shorten its tap moments' waits (to the target's
-        # loop, what the player minimises), with the graph's routes onward
+        # first frame, what the player minimises), with the graph's routes onward
         taps = model.taps(a)
         f = np.array([x[0] for x in taps], dtype=np.int64)
         r = np.array([x[1] for x in taps], dtype=np.float64)
-        old = {b: model.tap_waits(a, b)[0] for b in range(M) if b != a}
+        old = {b: model.tap_waits(a, b)[1] for b in range(M) if b != a}
         scored = []
         for c in range(M):
             if c == a:
@@ -379,8 +376,7 @@ def add_shortcuts(
                 gain = 0.0
                 for b, ob in old.items():
                     if c == b:
-                        lb = loops[b]
-                        g = float(n) + (lb.start - t.to_frame if lb is not None and t.to_frame < lb.start else 0.0)
+                        g = float(n)
                     else:
                         gb = model.G(b)
                         g = span + min((w + gb[u] for u, w in onward.items()), default=np.inf)
@@ -390,16 +386,27 @@ def add_shortcuts(
                 if gain > 0:
                     scored.append((-gain, t.cost, t.target, t.p, t))
         scored.sort(key=lambda x: x[:4])
-        added = False
-        for *_, t in scored[:4]:  # the best few, judged on the figures themselves
-            trial = trans + [t]
-            tmodel = model_of(n_frames, loops, trial, params.splice.n)
-            ttotal, tper = excess_of(tmodel)
-            if ttotal < total - 1e-9:
-                trans, model, total, per = trial, tmodel, ttotal, tper
-                shortlist[(t.source, t.target)] = [x for x in shortlist[(t.source, t.target)] if x is not t]
-                added = True
-                break
-        if not added:
-            tried.add(a)
+        return [x[-1] for x in scored]
+
+    model = model_of(n_frames, loops, trans, params.splice.n)
+    total, per = excess_of(model)
+    while total > 0:
+        check(cancel, "shortcuts")
+        if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (len(trans) + 1):
+            break
+        # every loop still missing the targets offers its best few candidates; the one that
+        # lowers the graph's total excess most is added (a loop whose own excess is largest may
+        # have no exit worth a bridge while another's shortcut helps many pairs)
+        best = None
+        for a in (k for k in looped if per[k] > 0):
+            for t in _scored(a)[:_TRIALS_PER_LOOP]:
+                trial = trans + [t]
+                tmodel = model_of(n_frames, loops, trial, params.splice.n)
+                ttotal, tper = excess_of(tmodel)
+                if ttotal < total - 1e-9 and (best is None or ttotal < best[0] - 1e-12):
+                    best = (ttotal, tper, trial, tmodel, t)
+        if best is None:
+            break
+        total, per, trans, model, t = best
+        shortlist[(t.source, t.target)] = [x for x in shortlist[(t.source, t.target)] if x is not t]
     return sorted(trans, key=lambda t: (t.source, t.target, t.p))

@@ -111,7 +111,7 @@ class PlaybackModel:
         self._outa = [np.array(v, dtype=np.int64) for v in self.out]
         self._G: dict[int, np.ndarray] = {}
         self._next: dict[int, np.ndarray] = {}
-        self._frame: dict[int, np.ndarray] = {}
+        self._loop: dict[int, np.ndarray] = {}
         self._taps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ ranges
@@ -168,8 +168,8 @@ class PlaybackModel:
         return np.where(rest & (x >= cut + 1), (np.maximum(self.hi[m], f) - f + 1 + x - cut).astype(np.float64), out)
 
     def goal(self, k: int) -> float:
-        """Steps from transition k's first shown frame until its target is reached (its loop, or
-        its first frame when it has none)."""
+        """Steps from transition k's first shown frame until its target's loop is reached (its
+        first frame when it has none): the player lands and plays forward into the loop."""
         t = self.trans[k]
         lp = self.loops[t.target]
         g = t.n
@@ -182,7 +182,8 @@ class PlaybackModel:
 
     # ------------------------------------------------------------------ routes
     def G(self, b: int) -> np.ndarray:
-        """Per transition: least steps from its first shown frame until motion b is reached."""
+        """Per transition: least steps from its first shown frame until motion b is reached (the
+        first frame of b: the n-th spliced frame of the route's last transition)."""
         if b not in self._G:
             self._routes(b)
         return self._G[b]
@@ -190,13 +191,13 @@ class PlaybackModel:
     def _routes(self, b: int) -> None:
         """Dijkstra backwards from the transitions into b: G, the route's next transition (the
         lowest-index minimiser, as a plan made at the end of the transition chooses) and the
-        steps until b's first frame along that route."""
+        steps until b's loop along that route."""
         T = len(self.trans)
         g = np.full(T, INF)
         nxt = np.full(T, -1, dtype=np.int64)
         heap: list[tuple[float, int]] = []
         for k in self.into[b]:
-            g[k] = self.goal(k)
+            g[k] = float(self.trans[k].n)
             heapq.heappush(heap, (g[k], k))
         done = np.zeros(T, dtype=bool)
         order: list[int] = []
@@ -220,18 +221,18 @@ class PlaybackModel:
                         heapq.heappush(heap, (v, e))
                     g[e] = v
                     nxt[e] = i
-        frame = np.full(T, INF)
+        loop = np.full(T, INF)
         for i in order:  # a transition's next one was popped before it
             t = self.trans[i]
-            frame[i] = float(t.n) if t.target == b else g[i] - g[nxt[i]] + frame[nxt[i]]
-        self._G[b], self._next[b], self._frame[b] = g, nxt, frame
+            loop[i] = self.goal(i) if t.target == b else g[i] - g[nxt[i]] + loop[nxt[i]]
+        self._G[b], self._next[b], self._loop[b] = g, nxt, loop
 
-    def frame_G(self, b: int) -> np.ndarray:
-        """Per transition: steps from its first shown frame until b's first frame, along the route
-        ``G`` chooses (routes go by the time until b's loop, not until its first frame)."""
-        if b not in self._frame:
+    def loop_G(self, b: int) -> np.ndarray:
+        """Per transition: steps from its first shown frame until b's loop, along the route ``G``
+        chooses (routes go by the time until b's first frame, what a visitor sees)."""
+        if b not in self._loop:
             self._routes(b)
-        return self._frame[b]
+        return self._loop[b]
 
     def _best(self, b: int, m: int, f: int, r: float, available=None) -> tuple[int, float]:
         """The transition out of m (lowest index on ties) minimising r + wait + G_b, and that sum;
@@ -275,17 +276,17 @@ class PlaybackModel:
 
         Returns None when b cannot be reached from there, else ``{transition, wait, first_wait,
         frame_wait, route}``: the first transition, steps until b's loop (its first frame without
-        a loop), steps until that transition's first frame, steps until b's first frame, and the
-        transition indices of the route.
+        a loop) along the route, steps until that transition's first frame, steps until b's first
+        frame (what the plan minimises), and the transition indices of the route.
         """
         u, total = self._best(b, m, f, r, available)
         if u < 0:
             return None
         return {
             "transition": u,
-            "wait": total,
+            "wait": total - self.G(b)[u] + self.loop_G(b)[u],
             "first_wait": r + self.wait(m, f, self.trans[u].entry),
-            "frame_wait": total - self.G(b)[u] + self.frame_G(b)[u],
+            "frame_wait": total,
             "route": self.route(b, u),
         }
 
@@ -318,12 +319,12 @@ class PlaybackModel:
             k = np.argmin(S, axis=0)  # the first minimum: the lowest transition index on ties
             total = S[k, np.arange(len(tp))]
             first = np.where(np.isfinite(total), outs[k], -1)
-        g1 = self.frame_G(b)
+        g1 = self.loop_G(b)
         ok = first >= 0
-        frame = np.full(len(tp), INF)
-        frame[ok] = total[ok] - g[first[ok]] + g1[first[ok]]
-        self._taps[(a, b)] = (total, frame, first)
-        return total, frame, first
+        frame, loop = total, np.full(len(tp), INF)
+        loop[ok] = frame[ok] - g[first[ok]] + g1[first[ok]]
+        self._taps[(a, b)] = (loop, frame, first)
+        return loop, frame, first
 
     # ------------------------------------------------------------------ figures
     def latency(self, fps: float) -> dict[tuple[int, int], dict[str, Any]]:
@@ -333,13 +334,13 @@ class PlaybackModel:
             for b in range(self.M):
                 if a == b:
                     continue
-                total, frame, first = self.tap_waits(a, b)
-                ok = np.isfinite(total)
+                total, frame, first = self.tap_waits(a, b)  # total: until b's loop
+                ok = np.isfinite(frame)
                 looped = self.loops[b] is not None
                 via: list[int] = []
                 if ok.any():
                     idx = np.flatnonzero(ok)
-                    med_i = int(idx[np.argsort(total[idx], kind="stable")[(len(idx) - 1) // 2]])
+                    med_i = int(idx[np.argsort(frame[idx], kind="stable")[(len(idx) - 1) // 2]])
                     via = [self.trans[k].target for k in self.route(b, int(first[med_i]))[:-1]]
                 out[(a, b)] = {
                     "median_s": float(np.median(frame[ok])) / fps if ok.any() else None,
@@ -525,8 +526,8 @@ class Player:
                 if b == m or not md.has_loop(b):
                     continue
                 p = md.plan(b, m, f, 0, self.available)
-                if p is not None and p["wait"] < best_total:
-                    best, best_total = b, p["wait"]
+                if p is not None and p["frame_wait"] < best_total:
+                    best, best_total = b, p["frame_wait"]
         if best >= 0:
             self.auto = best
             self._plan()
