@@ -48,7 +48,9 @@ def export_animation(run: Any, job_id: str) -> str:
         raise JobFailed("an export job needs format and a plain filename in its payload")
     run.progress("loading", 0.0)
     result = GraphResult.load(ctx.blobs.path(f"{version.blob_prefix}/result"))
-    if len(rows) == len(result.motions) and all(r is not None for r in rows):
+    # captured clouds only for the formats that show them (paper-4's are 860 MB in memory)
+    wants_clouds = fmt == "ply" or (fmt in ("mp4", "gif") and (payload.get("options") or {}).get("draw") != "body")
+    if wants_clouds and len(rows) == len(result.motions) and all(r is not None for r in rows):
         result, _notes = with_captured_clouds(result, [load_motion(ctx.blobs, r) for r in rows])
     run.handle.check()
 

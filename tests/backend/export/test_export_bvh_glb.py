@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from kinegraph.export import export_result
-from kinegraph.export.clip import clip_joints, motion_clip, route_clip
+from kinegraph.export.clip import clip_joints, route_clip
 from kinegraph.export.rig import fit_rig, position_error
 from kinegraph.motion.io import bvh as bvh_reader
 from kinegraph.motion.joints import KINECT_V1_BONES, KINECT_V1_NAMES, NITE
