@@ -179,3 +179,20 @@ def test_cli_export_says_what_is_wrong(real_graph_dir, tmp_path, capsys):
     assert main(["export", str(real_graph_dir), "--format", "bvh", "--out", str(tmp_path / "r.bvh"), "--route", "m2,m1"]) == 0
     out = capsys.readouterr().out
     assert "route_m2_m1" in out and "median" in out and (tmp_path / "r.bvh").is_file()
+
+
+def test_a_bvh_input_exports_and_reads_back(tmp_path):
+    """A mocap BVH (CMU 131_01, world coordinates, its own skeleton) built, exported and read back."""
+    from kgtest import dataset_path
+    from kinegraph.motion.io import load_motions
+    from kinegraph.motion.params import preset
+    from kinegraph.motion.pipeline import build_graph
+
+    res = build_graph(load_motions(dataset_path("bvh", "cmu", "131_01.bvh")), preset("default"))
+    rep = export_result(res, "bvh", tmp_path / "cmu.bvh", motion="m1")
+    back = _read_back(tmp_path / "cmu.bvh").to_kinect_v1()
+    m = res.motions[0]
+    d = np.linalg.norm(back.joints[:, res.joint_masks[0]] - m.joints[:, res.joint_masks[0]], axis=-1)
+    print(f"\nCMU 131_01: BVH round trip median {100 * np.median(d):.2f} cm, p95 {100 * np.percentile(d, 95):.2f} cm")
+    assert back.n_frames == m.n_frames and np.median(d) < 0.02
+    assert rep["position_error_m"]["median"] == pytest.approx(float(np.median(d)), abs=1e-4)
