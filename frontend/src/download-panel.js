@@ -4,7 +4,7 @@
 import { $, el } from './dom.js';
 import { t } from './i18n.js';
 
-export const EXPORT_FORMATS = [ 'glb', 'bvh', 'mp4', 'gif', 'ply' ];
+export const EXPORT_FORMATS = [ 'glb', 'bvh', 'mp4', 'gif', 'webp', 'ply' ];
 
 export class DownloadPanel {
 

@@ -29,9 +29,10 @@ from kinegraph.jobs.status import JobStatus
 router = APIRouter(prefix="/animations", tags=["exports"])
 
 #: format -> extension of the main file
-EXTENSIONS = {"bvh": "bvh", "glb": "glb", "ply": "zip", "mp4": "mp4", "gif": "gif"}
+EXTENSIONS = {"bvh": "bvh", "glb": "glb", "ply": "zip", "mp4": "mp4", "gif": "gif", "webp": "webp"}
 MEDIA = {"bvh": "text/plain; charset=us-ascii", "glb": "model/gltf-binary", "zip": "application/zip",
-         "mp4": "video/mp4", "gif": "image/gif", "json": "application/json", "png": "image/png"}
+         "mp4": "video/mp4", "gif": "image/gif", "webp": "image/webp", "json": "application/json", "png": "image/png"}
+VIDEO = ("mp4", "gif", "webp")
 _FILE = re.compile(r"^[A-Za-z0-9_.-]{1,200}$")
 
 
@@ -39,7 +40,7 @@ class ExportCreate(BaseModel):
     """What to export: a format and either a motion (as stored) or a route (a tour as played)."""
 
     model_config = ConfigDict(extra="forbid")
-    format: str = Field(description="bvh, glb, ply, mp4 or gif")
+    format: str = Field(description="bvh, glb, ply, mp4, gif or webp")
     motion: str | None = Field(None, max_length=64, description="a motion id of the graph, e.g. m1")
     route: list[str] | None = Field(None, max_length=200, description="motion ids to tour, e.g. [\"m1\", \"m2\"]")
     width: int | None = Field(None, ge=64, le=1920, description="video width in pixels (default 640)")
@@ -101,8 +102,8 @@ def _check(graph: dict[str, Any], body: ExportCreate) -> None:
             if a != b and reach and b not in reach.get(a, []):
                 raise ApiError(422, f"motion {b!r} cannot be reached from {a!r} in this graph (see its health); "
                                     "leave it out of the route or change the graph")
-    if body.format not in ("mp4", "gif") and (body.width or body.height or body.fps):
-        raise ApiError(422, "width, height and fps are options of the video formats (mp4, gif)")
+    if body.format not in VIDEO and (body.width or body.height or body.fps):
+        raise ApiError(422, "width, height and fps are options of the video formats (mp4, gif, webp)")
 
 
 def _filename(anim_name: str, body: ExportCreate) -> str:
@@ -116,7 +117,7 @@ def create(_: Editor, anim: AnimationDep, version: VersionDep, body: ExportCreat
            runner: RunnerDep) -> ExportPublic:
     """Start exporting the current version; follow the export (or its job), then download it."""
     _check(json.loads(read_graph_json(blobs, version)), body)
-    options: dict[str, Any] = {"draw": body.draw} if body.format in ("mp4", "gif") else {}
+    options: dict[str, Any] = {"draw": body.draw} if body.format in VIDEO else {}
     if body.width or body.height:
         options["size"] = [body.width or 640, body.height or 480]
     if body.fps:

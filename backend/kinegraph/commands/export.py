@@ -16,7 +16,7 @@ from pathlib import Path
 
 from kinegraph.commands import CLIError
 
-HELP = "export a built graph (GRAPH_DIR of `kinegraph build`) as BVH, glTF/GLB, PLY frames, MP4 or GIF"
+HELP = "export a built graph (GRAPH_DIR of `kinegraph build`) as BVH, glTF/GLB, PLY frames, MP4, GIF or WebP"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         if not route:
             raise CLIError("--route is empty; give motion ids, e.g. --route m1,m2")
     t0 = time.perf_counter()
-    opts = video_options(args) if args.format in ("mp4", "gif") else None
+    opts = video_options(args) if args.format in ("mp4", "gif", "webp") else None
     rep = export_result(result, args.format, args.out, motion=args.motion, route=route, options=opts)
     dt = time.perf_counter() - t0
     print(f"wrote {', '.join(rep['files'])}: {rep.get('frames', 0)} frames ({rep.get('clip', '')}) in {dt:.1f} s")

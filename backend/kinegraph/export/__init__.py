@@ -6,7 +6,7 @@
 - ``glb``: glTF 2.0 binary with a skinned skeleton, a body mesh skinned to it and one animation
   clip per motion, loop and transition, plus a state-machine sidecar JSON beside it;
 - ``ply``: one binary PLY point cloud per shown frame (a folder, or a .zip);
-- ``mp4`` / ``gif``: a video rendered headless with ffmpeg, and a poster PNG beside it.
+- ``mp4`` / ``gif`` / ``webp``: a video rendered headless with ffmpeg, and a poster PNG beside it.
 
 The clip shown is chosen by ``motion`` (a motion as stored) or ``route`` (a tour through motions
 as the graph's player plays it; a route of one motion is one pass of its spliced loop); with
@@ -31,6 +31,7 @@ FORMATS: dict[str, str] = {
     "ply": "binary PLY point cloud per frame (a folder, or a .zip)",
     "mp4": "H.264 video of the route or motion, with a poster PNG",
     "gif": "animated GIF of the route or motion, with a poster PNG",
+    "webp": "animated WebP of the route or motion, with a poster PNG",
 }
 
 Progress = Callable[[str, float], None]

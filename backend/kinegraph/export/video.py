@@ -1,11 +1,12 @@
-"""MP4 (H.264) and animated GIF of a clip, rendered headless, and a poster PNG.
+"""MP4 (H.264), animated GIF and animated WebP of a clip, rendered headless, and a poster PNG.
 
 The renderer is numpy: it draws either the clip's point clouds (captured colours where there are
 any, else shaded by depth) or the body (points sampled on the GLB's body mesh, skinned by the
 fitted rig each frame and lit by their normals), as 2 x 2-pixel splats with a z-buffer, seen from
 the capture's camera side (orthographic, x to the right, y up), framed once for the whole clip so
 the figure's movement over the floor shows. Frames go to Debian's ``ffmpeg`` through a pipe as
-raw RGB: libx264 (yuv420p, +faststart) for MP4, a palette pass for GIF (looping). The poster is
+raw RGB: libx264 (yuv420p, +faststart) for MP4, a palette pass for GIF, libwebp for WebP (both
+looping). The poster is
 the clip's middle frame.
 """
 
@@ -25,7 +26,7 @@ BACKGROUND = np.array([22, 24, 30], np.uint8)
 BODY_RGB = np.array([150, 185, 230], np.float32)
 #: body points sampled on the mesh surface
 BODY_POINTS = 30_000
-DEFAULT_SIZE = {"mp4": (640, 480), "gif": (320, 240)}
+DEFAULT_SIZE = {"mp4": (640, 480), "gif": (320, 240), "webp": (480, 360)}
 
 
 def _ffmpeg() -> str:
@@ -133,8 +134,8 @@ def write_video(result, clip: Clip, out: Path, fmt: str, *, progress=None, size=
     from PIL import Image
 
     prog = progress or (lambda s, f: None)
-    if fmt not in ("mp4", "gif"):
-        raise ValueError(f"video format must be mp4 or gif, got {fmt!r}")
+    if fmt not in DEFAULT_SIZE:
+        raise ValueError(f"video format must be one of {', '.join(DEFAULT_SIZE)}, got {fmt!r}")
     W, H = (int(v) for v in (size or DEFAULT_SIZE[fmt]))
     if not (64 <= W <= 1920 and 64 <= H <= 1080):
         raise ValueError(f"video size {W}x{H} is outside 64x64 .. 1920x1080")
@@ -164,6 +165,8 @@ def write_video(result, clip: Clip, out: Path, fmt: str, *, progress=None, size=
     if fmt == "mp4":
         cmd += ["-c:v", "libx264", "-preset", "veryfast", "-crf", "23", "-pix_fmt", "yuv420p", "-movflags", "+faststart",
                 "-r", f"{out_fps:g}", "-f", "mp4", str(tmp)]
+    elif fmt == "webp":
+        cmd += ["-c:v", "libwebp_anim", "-lossless", "0", "-q:v", "75", "-loop", "0", "-f", "webp", str(tmp)]
     else:
         cmd += ["-vf", "split[a][b];[a]palettegen=max_colors=128[p];[b][p]paletteuse=dither=bayer", "-loop", "0",
                 "-f", "gif", str(tmp)]

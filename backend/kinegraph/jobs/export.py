@@ -49,7 +49,7 @@ def export_animation(run: Any, job_id: str) -> str:
     run.progress("loading", 0.0)
     result = GraphResult.load(ctx.blobs.path(f"{version.blob_prefix}/result"))
     # captured clouds only for the formats that show them (paper-4's are 860 MB in memory)
-    wants_clouds = fmt == "ply" or (fmt in ("mp4", "gif") and (payload.get("options") or {}).get("draw") != "body")
+    wants_clouds = fmt == "ply" or (fmt in ("mp4", "gif", "webp") and (payload.get("options") or {}).get("draw") != "body")
     if wants_clouds and len(rows) == len(result.motions) and all(r is not None for r in rows):
         result, _notes = with_captured_clouds(result, [load_motion(ctx.blobs, r) for r in rows])
     run.handle.check()

@@ -111,3 +111,12 @@ def test_bad_video_options_write_nothing(result, tmp_path):
     with pytest.raises(ValueError, match="fps must be in"):
         export_result(result, "gif", tmp_path / "a.gif", motion="m1", options={"fps": 0})
     assert list(tmp_path.iterdir()) == []
+
+
+def test_webp_of_a_loop_is_animated(result, tmp_path, ffprobe):
+    rep = export_result(result, "webp", tmp_path / "loop.webp", route=["m1"], options={"draw": "body", "fps": 10})
+    data = (tmp_path / "loop.webp").read_bytes()
+    assert data[:4] == b"RIFF" and data[8:12] == b"WEBP" and b"ANIM" in data[:200]
+    im = Image.open(tmp_path / "loop.webp")
+    assert im.size == (480, 360) and getattr(im, "n_frames", 1) == rep["frames"] > 1
+    assert _not_blank(tmp_path / "loop.poster.png")[1] > 0.02
