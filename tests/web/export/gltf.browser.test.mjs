@@ -1,5 +1,6 @@
-// A GLB made by `kinegraph export` opened by three.js' GLTFLoader in real headless Chromium: the
-// skinned figure plays a loop clip through AnimationMixer and the pixels change between frames.
+// A GLB made by `kinegraph export` checked by the Khronos glTF validator and opened by three.js'
+// GLTFLoader in real headless Chromium: the skinned figure plays a loop clip through AnimationMixer
+// and the pixels change between frames.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawnSync } from 'node:child_process';
@@ -9,6 +10,7 @@ import { tmpdir } from 'node:os';
 import { dirname, join, normalize, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { chromium } from 'playwright-core';
+import validator from 'gltf-validator';
 
 const REPO = resolve( dirname( fileURLToPath( import.meta.url ) ), '../../..' );
 const ART = join( REPO, 'artifacts', 'export' );
@@ -151,6 +153,18 @@ async function rgba( page, dataUrl ) {
 	}, dataUrl );
 
 }
+
+test( 'the Khronos glTF validator finds no error, warning or note in the GLB', async ( t ) => {
+
+	if ( ! work ) return t.skip( 'the real recordings or three.js are missing' );
+	const report = await validator.validateBytes( new Uint8Array( readFileSync( join( work, 'model.glb' ) ) ), { maxIssues: 50 } );
+	const { numErrors, numWarnings, numInfos, messages } = report.issues;
+	console.log( `glTF validator: ${ numErrors } errors, ${ numWarnings } warnings, ${ numInfos } infos; ${ report.info.animationCount } animations, ${ report.info.totalVertexCount } vertices, skins: ${ report.info.hasSkins }` );
+	assert.deepEqual( { numErrors, numWarnings, numInfos }, { numErrors: 0, numWarnings: 0, numInfos: 0 }, JSON.stringify( messages.slice( 0, 10 ) ) );
+	assert.equal( report.info.animationCount, machine.clips.length );
+	assert.equal( report.info.hasSkins, true );
+
+} );
 
 test( 'three.js GLTFLoader loads the GLB and AnimationMixer plays a loop clip', { timeout: 120000 }, async ( t ) => {
 
