@@ -1,6 +1,7 @@
 // AnimationsPanel: the animations (open, build), a form for a new one (motions, preset,
 // parameter overrides) and the running job's progress, stage by stage.
 
+import { jobErrorText } from './server-messages.js';
 import { $, el } from './dom.js';
 import { t } from './i18n.js';
 
@@ -221,7 +222,7 @@ export class AnimationsPanel {
 		this.job = null;
 		$( 'job-cancel' ).disabled = true;
 		if ( final.status === 'succeeded' ) editor.signals.message.dispatch( t( 'jobDone' ), 'info' );
-		else editor.signals.message.dispatch( t( 'jobFailed', final.error || final.status ), 'error' );
+		else editor.signals.message.dispatch( t( 'jobFailed', jobErrorText( final ) ), 'error' );
 		return final;
 
 	}

@@ -1,11 +1,18 @@
 // Api: the kinegraph REST API (backend/docs/wire-format.md, OpenAPI at /docs) with the account token.
 
+import { serverText } from './server-messages.js';
+
+/** An error answer; its message is the server's message in the author's language (code and
+ * params, backend/kinegraph/messages.py), `detail` the server's English. */
 export class ApiError extends Error {
 
-	constructor( status, detail ) {
+	constructor( status, detail, code = null, params = null ) {
 
-		super( detail );
+		super( code ? serverText( { code, params, detail } ) : detail );
 		this.status = status;
+		this.detail = detail;
+		this.code = code;
+		this.params = params;
 
 	}
 
@@ -93,7 +100,7 @@ export class Api {
 				let body = null;
 				try { body = JSON.parse( xhr.responseText ); } catch { /* not JSON */ }
 				if ( xhr.status >= 200 && xhr.status < 300 ) resolve( body );
-				else reject( new ApiError( xhr.status, ( body && body.detail && String( body.detail ) ) || `HTTP ${ xhr.status }` ) );
+				else reject( new ApiError( xhr.status, ( body && body.detail && ( typeof body.detail === 'string' ? body.detail : JSON.stringify( body.detail ) ) ) || `HTTP ${ xhr.status }`, body && body.code, body && body.params ) );
 
 			};
 
@@ -161,13 +168,16 @@ export class Api {
 async function errorOf( res ) {
 
 	let detail = `HTTP ${ res.status }`;
+	let code = null;
+	let params = null;
 	try {
 
 		const body = await res.json();
 		if ( body && body.detail ) detail = typeof body.detail === 'string' ? body.detail : JSON.stringify( body.detail );
+		if ( body && body.code ) ( { code, params } = body );
 
 	} catch { /* not JSON */ }
 
-	return new ApiError( res.status, detail );
+	return new ApiError( res.status, detail, code, params );
 
 }

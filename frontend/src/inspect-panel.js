@@ -3,6 +3,7 @@
 // figures per edge and per motion pair (both switch latencies, bridges), graph health and the
 // buttons' names.
 
+import { serverText } from './server-messages.js';
 import { $, el } from './dom.js';
 import { t } from './i18n.js';
 import { RemoveTransitionCommand, RenameMotionCommand, SetLoopCommand } from './commands.js';
@@ -233,7 +234,8 @@ export class InspectPanel {
 		const list = $( 'health' );
 		list.textContent = '';
 		list.append( el( 'li', {}, `${ t( 'reachability' ) } ${ pct( h.reachability ) }` ) );
-		const warnings = h.warnings || [];
+		// the server's messages (codes) in the author's language; a graph built before they existed: its English warnings
+		const warnings = h.messages ? h.messages.map( ( m ) => serverText( m ) ) : h.warnings || [];
 		for ( const w of warnings ) list.append( el( 'li', { className: 'warn' }, w ) );
 		if ( ! warnings.length ) list.append( el( 'li', {}, t( 'noWarnings' ) ) );
 		// the bridges (indices into graph.json transitions), each selecting its transition in the draft

@@ -3,6 +3,7 @@
 import { $, el } from './dom.js';
 import { t } from './i18n.js';
 import { parseNpz } from './npz.js';
+import { jobErrorText } from './server-messages.js';
 
 const MAX_CLOUD_POINTS = 2e6; // points fetched at most for playback; longer clouds play their first frames (download size)
 
@@ -89,7 +90,7 @@ export class LibraryPanel {
 				line.textContent = `${ m.name } — ${ j.status === 'queued' ? t( 'bodyQueued' ) : t( 'bodyRendering', j.fraction ) }`;
 
 			} );
-			line.textContent = `${ m.name } — ${ job.status === 'succeeded' ? t( 'bodyDone' ) : t( 'bodyFailed', job.error || job.status ) }`;
+			line.textContent = `${ m.name } — ${ job.status === 'succeeded' ? t( 'bodyDone' ) : t( 'bodyFailed', jobErrorText( job ) ) }`;
 			line.classList.add( job.status === 'succeeded' ? 'done' : 'error' );
 
 		} catch ( err ) {

@@ -31,7 +31,7 @@ AnimationDep = Annotated[Animation, Depends(get_animation)]
 def current_version(anim: AnimationDep, db: DbDep) -> GraphVersion:
     v = db.get(GraphVersion, anim.current_version_id) if anim.current_version_id else None
     if v is None:
-        raise ApiError(404, "the animation has not been built yet; POST /api/v1/animations/{id}/build")
+        raise ApiError(404, code="animation.not_built")
     return v
 
 
@@ -44,9 +44,9 @@ def _check(db: DbDep, motion_ids: list[str] | None, preset_name: str | None, ove
     if motion_ids is not None:
         missing = [m for m in motion_ids if db.get(MotionRow, m) is None]
         if missing:
-            raise ApiError(422, f"unknown motion id(s) {missing}; upload them first (POST /api/v1/motions)")
+            raise ApiError(422, code="animation.unknown_motions", params={"ids": missing})
         if len(set(motion_ids)) != len(motion_ids):
-            raise ApiError(422, "motion_ids lists a motion twice")
+            raise ApiError(422, code="animation.motion_twice")
     if preset_name is not None or overrides is not None:
         with_overrides(preset(preset_name or "default"), overrides or {})
 
@@ -147,7 +147,7 @@ def edit(_: Editor, anim: AnimationDep, version: VersionDep, body: EditsIn, db: 
          runner: RunnerDep) -> Any:
     """Change loops and transitions by hand; only what changed is re-spliced (a new version)."""
     if body.loops is None and body.transitions is None:
-        raise ApiError(422, "nothing to change: give loops and/or transitions")
+        raise ApiError(422, code="animation.no_edits")
     _check_edits(json.loads(read_graph_json(blobs, version)), body)
     job = new_job(db, "resplice", anim.id, {"base_version_id": version.id, **body.model_dump()})
     db.commit()

@@ -22,12 +22,12 @@ from dataclasses import dataclass
 from datetime import timedelta
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from kinegraph.api.deps import DbDep
+from kinegraph.api.deps import ApiError, DbDep
 from kinegraph.db.models import ApiToken, aware, utcnow
 from kinegraph.settings import Settings
 
@@ -91,8 +91,8 @@ class Principal:
     scopes: frozenset[str]
 
 
-def _unauthorized(detail: str) -> HTTPException:
-    return HTTPException(status.HTTP_401_UNAUTHORIZED, detail, headers={"WWW-Authenticate": "Bearer"})
+def _unauthorized(code: str) -> ApiError:
+    return ApiError(status.HTTP_401_UNAUTHORIZED, code=code, headers={"WWW-Authenticate": "Bearer"})
 
 
 #: the OpenAPI security scheme (the "Authorize" button of /docs); checks are done below
@@ -106,7 +106,7 @@ def bearer_token(request: Request) -> str | None:
         return None
     scheme, _, value = header.partition(" ")
     if scheme.lower() != "bearer" or not value.strip():
-        raise _unauthorized("Authorization header must be 'Bearer <token>'")
+        raise _unauthorized("auth.bad_header")
     return value.strip()
 
 
@@ -115,11 +115,11 @@ def current_principal(request: Request, db: DbDep,
     """Dependency: the caller of an account route (401 without a valid token)."""
     token = bearer_token(request)
     if token is None:
-        raise _unauthorized("this route needs 'Authorization: Bearer <token>' with an account token")
+        raise _unauthorized("auth.needs_token")
     h = hash_token(token)
     row = db.scalar(select(ApiToken).where(ApiToken.token_hash == h))
     if row is None or not hmac.compare_digest(row.token_hash, h) or row.revoked_at is not None:
-        raise _unauthorized("unknown or revoked token")
+        raise _unauthorized("auth.unknown_token")
     now = utcnow()
     if row.last_used_at is None or now - aware(row.last_used_at) > timedelta(minutes=1):
         row.last_used_at = now
@@ -135,8 +135,7 @@ def RequireScope(scope: str):  # noqa: N802 - reads like a type in signatures
 
     def check(user: CurrentUser) -> Principal:
         if scope not in user.scopes:
-            raise HTTPException(status.HTTP_403_FORBIDDEN,
-                                f"a {user.kind} token may not do this (needs the {scope!r} scope)")
+            raise ApiError(status.HTTP_403_FORBIDDEN, code="auth.scope", params={"kind": user.kind, "scope": scope})
         return user
 
     return Depends(check)

@@ -15,11 +15,25 @@ SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 
 class ApiError(Exception):
-    """An error answer: HTTP ``status`` with ``{"detail": detail, **extra}``."""
+    """An error answer: HTTP ``status`` with ``{"detail": detail, **extra}``.
 
-    def __init__(self, status: int, detail: str, **extra: Any) -> None:
+    With ``code`` (a key of ``kinegraph.messages.CODES``) and its ``params`` the answer also holds
+    ``code`` and ``params``, which the editor renders in the author's language; ``detail`` is then
+    the code's English unless given.
+    """
+
+    def __init__(self, status: int, detail: str | None = None, *, code: str | None = None,
+                 params: dict[str, Any] | None = None, headers: dict[str, str] | None = None, **extra: Any) -> None:
+        from kinegraph.messages import CODES, text
+
+        if code is not None and code not in CODES:
+            raise KeyError(f"unknown message code {code!r}")
+        params = dict(params or {})
+        if detail is None:
+            detail = text(code, **params) if code else "error"
         super().__init__(detail)
         self.status, self.detail, self.extra = status, detail, extra
+        self.code, self.params, self.headers = code, params, headers
 
 
 def get_db(request: Request) -> Iterator[Session]:
@@ -43,7 +57,7 @@ BlobsDep = Annotated[BlobStore, Depends(get_blobs)]
 
 
 def not_found(what: str, id_: str) -> ApiError:
-    return ApiError(404, f"no {what} with id {id_!r}")
+    return ApiError(404, code="not_found", params={"what": what, "id": id_})
 
 
 def get_or_404(db: Any, model: type, id_: str, what: str) -> Any:

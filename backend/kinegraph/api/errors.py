@@ -2,12 +2,17 @@
 
 ``ValueError``/``TypeError`` from the core (and ``ReaderError``, a ``ValueError``) -> 422 with
 their message; ``ChunkError`` and ``ApiError`` carry their own status. Every answer is JSON
-``{"detail": "..."}`` (plus extra fields such as ``missing``).
+``{"detail": "..."}`` (plus extra fields such as ``missing``) and, for the editor, a message code
+with its parameters (``kinegraph.messages``): the error's own, ``invalid_input`` for the core's
+``ValueError``/``TypeError`` (the sentence as its ``detail`` parameter) and ``invalid_request`` for a
+request the schema refuses (the fields named).
 """
 
 from __future__ import annotations
 
 from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from kinegraph.api.deps import ApiError
@@ -18,14 +23,22 @@ def _value_error(_request: Request, exc: Exception) -> JSONResponse:
     if not isinstance(status, int) or not 400 <= status < 500:
         status = 422
     detail = getattr(exc, "detail", None) or str(exc) or type(exc).__name__
-    return JSONResponse({"detail": detail}, status_code=status)
+    return JSONResponse({"detail": detail, "code": "invalid_input", "params": {"detail": detail}}, status_code=status)
 
 
 def _api_error(_request: Request, exc: ApiError) -> JSONResponse:
-    return JSONResponse({"detail": exc.detail, **exc.extra}, status_code=exc.status)
+    coded = {"code": exc.code, "params": exc.params} if exc.code else {}
+    return JSONResponse({"detail": exc.detail, **exc.extra, **coded}, status_code=exc.status, headers=exc.headers)
+
+
+def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
+    errors = jsonable_encoder(exc.errors())
+    fields = [".".join(str(p) for p in e.get("loc", ()) if p != "body") or "body" for e in errors]
+    return JSONResponse({"detail": errors, "code": "invalid_request", "params": {"fields": fields}}, status_code=422)
 
 
 def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(ApiError, _api_error)
+    app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ValueError, _value_error)
     app.add_exception_handler(TypeError, _value_error)

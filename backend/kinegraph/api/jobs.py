@@ -52,7 +52,7 @@ def get_one(_: Reader, job: JobDep) -> Job:
 def cancel(_: Editor, job: JobDep, db: DbDep) -> Job:
     """Cancel a job: a queued one at once, a running one at its next progress report."""
     if job.status in TERMINAL:
-        raise ApiError(409, f"the job has already ended ({job.status})")
+        raise ApiError(409, code="job.already_ended", params={"status": job.status})
     return request_cancel(db, job)
 
 

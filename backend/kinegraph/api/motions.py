@@ -71,9 +71,9 @@ async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep, r
     opts = {k: v for k, v in (("unit_scale", unit_scale), ("up", up), ("body", body), ("time_unit", time_unit)) if v is not None}
     data = await file.read(settings.max_upload_bytes + 1)
     if len(data) > settings.max_upload_bytes:
-        raise ApiError(413, f"file is over the limit of {settings.max_upload_bytes} bytes")
+        raise ApiError(413, code="upload.too_large", params={"limit": settings.max_upload_bytes})
     if not data:
-        raise ApiError(422, "the uploaded file is empty")
+        raise ApiError(422, code="upload.empty")
     # Reading a file is CPU work bounded by the decode budget: off the event loop, so /healthz and
     # other requests are answered meanwhile.
     body = settings.synthetic_body_default if synthetic_body is None else synthetic_body
@@ -83,6 +83,14 @@ async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep, r
         if row.body_job_id:
             runner.submit(row.body_job_id)
     return rows
+
+
+def _unreadable(exc: ValueError) -> ApiError:
+    """A reader's (or the core's) ValueError as the API's answer: its status (422 unless it names a 4xx), its sentence."""
+    status = getattr(exc, "status", 422)
+    status = status if isinstance(status, int) and 400 <= status < 500 else 422
+    detail = getattr(exc, "detail", None) or str(exc) or type(exc).__name__
+    return ApiError(status, detail, code="upload.unreadable", params={"reason": detail})
 
 
 def _queue_body(db, row: MotionRow) -> None:
@@ -100,16 +108,20 @@ def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str |
         try:
             motions = load_motions_bytes(data, filename, **opts)
         except TypeError as exc:  # an option the format does not take: name it
-            raise ApiError(422, f"{filename}: {exc}; leave it unset for this file") from None
+            raise ApiError(422, code="upload.option_not_taken", params={"file": filename, "reason": str(exc)}) from None
+        except ValueError as exc:  # the reader's account of what is wrong (its status: 413 over the decode budget)
+            raise _unreadable(exc) from None
     if not motions:
-        raise ApiError(422, f"{filename}: no motion found in the file")
+        raise ApiError(422, code="upload.no_motion", params={"file": filename})
     if name and len(motions) == 1:
         motions = [motions[0].replace(name=name)]
     for m in motions:
-        m.validate()
+        try:
+            m.validate()
+        except ValueError as exc:
+            raise _unreadable(exc) from None
         if not m.valid.any() and (m.points is None or len(m.points) == 0):
-            raise ApiError(422, f"{filename}: no usable frame: none of the {m.n_frames} frames of {m.name!r} has a "
-                                f"tracked skeleton, and there is no cloud; nothing was stored")
+            raise ApiError(422, code="upload.no_usable_frame", params={"file": filename, "frames": m.n_frames, "name": m.name})
     rows = [store_motion(db, blobs, m) for m in motions]
     for row in rows:
         row.synthetic_body = synthetic_body
@@ -140,7 +152,7 @@ def get_motion(_: Reader, row: MotionDep) -> MotionRow:
 def update(_: Editor, row: MotionDep, body: MotionUpdate, db: DbDep, blobs: BlobsDep, runner: RunnerDep) -> MotionRow:
     """Rename a motion, and/or turn its synthetic body on (a render_body job) or off (the body is removed)."""
     if body.name is None and body.synthetic_body is None:
-        raise ApiError(422, "nothing to change: give name and/or synthetic_body")
+        raise ApiError(422, code="motion.nothing_to_change")
     if body.name is not None:
         row.name = body.name
     queued = None
@@ -193,7 +205,7 @@ def delete(_: Editor, row: MotionDep, db: DbDep, blobs: BlobsDep) -> None:
     """Delete a motion that no animation uses."""
     users = [a.name for a in db.scalars(select(Animation)) if row.id in (a.motion_ids or [])]
     if users:
-        raise ApiError(409, f"motion is used by animation(s) {users}; remove it from them first", animations=users)
+        raise ApiError(409, code="motion.in_use", params={"animations": users}, animations=users)
     key = row.blob_key
     job = db.get(Job, row.body_job_id) if row.body_job_id else None
     if job is not None and job.status not in TERMINAL:
@@ -218,7 +230,7 @@ def frames(_: Reader, row: MotionDep, blobs: BlobsDep, settings: SettingsDep,
     """
     stop = row.frames if stop is None else stop
     if not start < stop <= row.frames:
-        raise ApiError(422, f"frame range {start}..{stop} is outside 0..{row.frames}; use start < stop <= {row.frames}")
+        raise ApiError(422, code="motion.frame_range", params={"start": start, "stop": stop, "frames": row.frames})
     path = blobs.path(row.blob_key)
     with StoredNpz(path) as z:
         cloud = points and "points" in z.members and "point_offsets" in z.members

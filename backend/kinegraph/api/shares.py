@@ -37,9 +37,9 @@ def publish(db: DbDep, animation_id: str) -> Share:
     """Add (not commit) a share of the animation's current version."""
     anim = db.get(Animation, animation_id)
     if anim is None:
-        raise ApiError(422, f"no animation with id {animation_id!r}")
+        raise ApiError(422, code="share.unknown_animation", params={"id": animation_id})
     if not anim.current_version_id:
-        raise ApiError(409, "the animation has not been built yet; build it before publishing")
+        raise ApiError(409, code="share.not_built")
     s = Share(animation_id=anim.id, version_id=anim.current_version_id, token=new_share_token())
     db.add(s)
     return s
@@ -72,10 +72,10 @@ def get_one(_: Reader, share: ShareDep, settings: SettingsDep) -> SharePublic:
 def update_to_current(_: Editor, share: ShareDep, db: DbDep, settings: SettingsDep) -> SharePublic:
     """Point the share at the animation's current version (the link stays the same)."""
     if share.revoked_at is not None:
-        raise ApiError(409, "the share is revoked; publish a new one")
+        raise ApiError(409, code="share.revoked_update")
     anim = db.get(Animation, share.animation_id)
     if anim is None or not anim.current_version_id:
-        raise ApiError(409, "the animation has no built version")
+        raise ApiError(409, code="share.no_version")
     share.version_id = anim.current_version_id
     db.commit()
     return public(share, settings)
@@ -90,7 +90,7 @@ def revoke(_: Editor, share: ShareDep, db: DbDep) -> None:
 
 def _qr(share: Share, settings: Settings):
     if share.revoked_at is not None:
-        raise ApiError(410, "the share is revoked")
+        raise ApiError(410, code="share.revoked")
     return segno.make(settings.share_url(share.token), error="m")
 
 

@@ -187,6 +187,8 @@ class JobPublic(_Out):
     stage: str
     fraction: float
     error: str | None
+    error_code: str | None = Field(None, description="the error as a message code (kinegraph.messages) ...")
+    error_params: dict[str, Any] | None = Field(None, description="... and its parameters, for the editor's languages")
     attempts: int
     cancel_requested: bool
     result_version_id: str | None

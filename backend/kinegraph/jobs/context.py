@@ -50,7 +50,7 @@ def claim(ctx: JobContext, job_id: str) -> bool:
             .where(Job.id == job_id, Job.status == JobStatus.queued.value)
             .values(status=JobStatus.running.value, worker=ctx.worker, attempts=Job.attempts + 1, started_at=now,
                     lease_until=now + timedelta(seconds=ctx.settings.job_lease_seconds), stage="starting",
-                    error=None)
+                    error=None, error_code=None, error_params=None)
         )
         s.commit()
         return res.rowcount == 1

@@ -57,11 +57,11 @@ def _load_inputs(run: JobRun, job_id: str) -> tuple[Job, Animation, list[MotionR
         job = s.get(Job, job_id)
         anim = s.get(Animation, job.animation_id) if job and job.animation_id else None
         if anim is None:
-            raise JobFailed("the animation of this job was deleted")
+            raise JobFailed.coded("job.animation_deleted")
         rows = [s.get(MotionRow, mid) for mid in anim.motion_ids]
         missing = [mid for mid, r in zip(anim.motion_ids, rows) if r is None]
         if missing:
-            raise JobFailed(f"motion(s) {missing} of the animation were deleted; edit the animation's motion list")
+            raise JobFailed.coded("job.motions_deleted", ids=missing)
         s.expunge_all()
         return job, anim, rows
 
@@ -75,7 +75,7 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
     graph = result.to_json()
     graph_bytes = json.dumps(graph, allow_nan=False, separators=(",", ":")).encode()
     run.progress("saving", LOAD + CORE)
-    has_package, package_error = False, None
+    has_package, package_error, package_reason = False, None, None
     with ctx.blobs.atomic_dir(prefix) as d:
         (d / "graph.json").write_bytes(graph_bytes)
         result.save(d / "result")
@@ -89,7 +89,8 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
             try:
                 files = encode_package(result, names=names)
             except Exception as exc:  # keep the graph; say why the tablet package is missing
-                package_error = f"the viewer package could not be encoded: {type(exc).__name__}: {exc}"
+                package_reason = f"{type(exc).__name__}: {exc}"
+                package_error = f"the viewer package could not be encoded: {package_reason}"
             else:
                 (d / "package").mkdir()
                 for name, data in files.items():
@@ -117,11 +118,12 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
         if a is None:
             s.rollback()
             ctx.blobs.delete(prefix)
-            raise JobFailed("the animation was deleted while it was being built")
+            raise JobFailed.coded("job.deleted_during_build")
         a.current_version_id = vid
         row.status, row.stage, row.fraction = JobStatus.succeeded.value, "done", 1.0
         row.finished_at, row.result_version_id, row.worker, row.lease_until = utcnow(), vid, None, None
         row.error = package_error
+        row.error_code, row.error_params = ("job.package_failed", {"reason": package_reason}) if package_error else (None, None)
         s.commit()
     return vid
 
@@ -192,7 +194,7 @@ def resplice_animation(run: JobRun, job_id: str) -> str:
     with run.ctx.session_factory() as s:
         base = s.get(GraphVersion, base_id) if base_id else None
         if base is None or base.animation_id != anim.id:
-            raise JobFailed("the version these edits apply to no longer exists; build the animation again")
+            raise JobFailed.coded("job.version_gone")
         s.expunge(base)
     run.progress("loading", 0.0)
     result = _with_clouds(GraphResult.load(run.ctx.blobs.path(f"{base.blob_prefix}/result")),
@@ -252,7 +254,7 @@ def run_job(ctx: JobContext, job_id: str) -> str:
         run = JobRun(ctx, handle)
         try:
             if fn is None:
-                raise JobFailed(f"unknown job kind {kind!r}")
+                raise JobFailed.coded("job.unknown_kind", kind=kind)
             fn(run, job_id)
             return JobStatus.succeeded.value
         except JobCancelled:
@@ -267,12 +269,16 @@ def run_job(ctx: JobContext, job_id: str) -> str:
             end_job(ctx.session_factory, job_id, ctx.worker, JobStatus.failed, f"{exc}", requeue=retry)
             return JobStatus.queued.value if retry else JobStatus.failed.value
         except (JobFailed, ValueError, TypeError) as exc:
-            end_job(ctx.session_factory, job_id, ctx.worker, JobStatus.failed, str(exc) or type(exc).__name__)
+            error = str(exc) or type(exc).__name__
+            code = getattr(exc, "code", None)
+            end_job(ctx.session_factory, job_id, ctx.worker, JobStatus.failed, error, code=code or "job.failed",
+                    params=(getattr(exc, "params", None) or {}) if code else {"detail": error})
             return JobStatus.failed.value
         except Exception as exc:  # a bug: record it on the row, never leave the job running
             tb = traceback.format_exc(limit=5)
             end_job(ctx.session_factory, job_id, ctx.worker, JobStatus.failed,
-                    f"internal error {type(exc).__name__}: {exc}\n{tb}")
+                    f"internal error {type(exc).__name__}: {exc}\n{tb}", code="job.internal",
+                    params={"kind": type(exc).__name__, "detail": str(exc)})
             return JobStatus.failed.value
 
 

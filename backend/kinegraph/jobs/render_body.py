@@ -16,6 +16,8 @@ from __future__ import annotations
 import io
 from typing import Any
 
+import numpy as np
+
 from kinegraph.db.models import Job, MotionRow, utcnow
 from kinegraph.db.store import load_motion, motion_digest
 from kinegraph.jobs.status import JobCancelled, JobFailed, JobStatus, LeaseLost
@@ -40,14 +42,22 @@ def render_body(run: Any, job_id: str) -> str:
             raise JobFailed("a render_body job needs motion_id in its payload")
         row = s.get(MotionRow, mid)
         if row is None:
-            raise JobFailed(f"motion {mid} was deleted before its body was rendered")
+            raise JobFailed.coded("body.motion_deleted", id=mid)
         if row.points:
-            raise JobFailed(f"motion {row.name!r} has a cloud already; a synthetic body is only made for a take without one")
+            raise JobFailed.coded("body.has_cloud", name=row.name)
         if not row.synthetic_body or row.body_job_id != job_id:
-            raise JobFailed(f"motion {row.name!r} no longer wants this synthetic body (turned off or asked again)")
+            raise JobFailed.coded("body.not_wanted", name=row.name)
         s.expunge(row)
     run.progress("loading", 0.0)
     motion = load_motion(ctx.blobs, row)
+    v1 = motion.to_kinect_v1()
+    if not v1.valid.any():
+        raise JobFailed.coded("body.no_skeleton", name=row.name)
+    if not v1.joint_present.all():
+        from kinegraph.motion.joints import KINECT_V1_NAMES
+
+        raise JobFailed.coded("body.missing_joints", name=row.name,
+                              missing=[KINECT_V1_NAMES[i] for i in np.flatnonzero(~v1.joint_present)])
 
     def progress(done: int, total: int) -> None:
         run.progress("rendering body", 0.02 + 0.9 * done / max(total, 1))
@@ -78,8 +88,7 @@ def render_body(run: Any, job_id: str) -> str:
         if cur is None or cur.blob_key != row.blob_key or not cur.synthetic_body or cur.body_job_id != job_id:
             s.rollback()
             ctx.blobs.delete(key)
-            raise JobFailed("the motion changed while its body was rendered (deleted, or its body turned off); "
-                            "nothing was stored")
+            raise JobFailed.coded("body.changed")
         old_key = cur.blob_key
         cur.blob_key, cur.size_bytes, cur.sha256 = key, len(data), motion_digest(bodied)
         cur.points, cur.cloud_synthetic = int(bodied.points.shape[0]), True

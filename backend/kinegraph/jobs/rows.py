@@ -37,10 +37,12 @@ def request_cancel(db: Session, job: Job) -> Job:
 
 
 def end_job(factory: sessionmaker[Session], job_id: str, worker: str, status: JobStatus, error: str | None = None,
-            requeue: bool = False) -> None:
-    """Record how a claimed job ended (only if this worker still holds it)."""
+            requeue: bool = False, code: str | None = None, params: dict[str, Any] | None = None) -> None:
+    """Record how a claimed job ended (only if this worker still holds it); ``code``/``params``: the
+    error as a message code (``kinegraph.messages``)."""
     with factory() as s:
-        values: dict[str, Any] = {"worker": None, "lease_until": None}
+        values: dict[str, Any] = {"worker": None, "lease_until": None, "error_code": code,
+                                  "error_params": params if code else None}
         if requeue:
             values.update(status=JobStatus.queued.value, error=error, stage="queued again")
         else:

@@ -27,7 +27,21 @@ class JobCancelled(Exception):
 
 
 class JobFailed(Exception):
-    """The job cannot succeed (bad input, missing motion); it ends ``failed`` with this message."""
+    """The job cannot succeed (bad input, missing motion); it ends ``failed`` with this message.
+
+    ``JobFailed.coded(code, **params)`` gives the message as a code of ``kinegraph.messages`` too,
+    which the job row keeps beside the English (``error_code``, ``error_params``).
+    """
+
+    def __init__(self, message: str = "", *, code: str | None = None, params: dict | None = None) -> None:
+        super().__init__(message)
+        self.code, self.params = code, params
+
+    @classmethod
+    def coded(cls, code: str, **params) -> "JobFailed":
+        from kinegraph.messages import text
+
+        return cls(text(code, **params), code=code, params=params)
 
 
 class RetryJob(Exception):

@@ -41,6 +41,9 @@ class Health:
         Indices of synthesized transitions (``bridges.py``).
     warnings : list of str
         Readable sentences for the editor and the command line.
+    messages : list of dict
+        The same, one ``{"code", "params"}`` per warning, for the editor to show in the author's
+        language (codes in ``kinegraph.messages.CODES``; motion ids as in ``ids``).
     """
 
     reach: np.ndarray
@@ -51,6 +54,7 @@ class Health:
     unusable: list[int] = field(default_factory=list)
     bridges: list[int] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    messages: list[dict] = field(default_factory=list)
 
     def to_json(self, ids: list[str]) -> dict:
         return {
@@ -62,6 +66,7 @@ class Health:
             "unusable_transitions": list(self.unusable),
             "bridges": list(self.bridges),
             "warnings": list(self.warnings),
+            "messages": list(self.messages),
         }
 
 
@@ -87,11 +92,17 @@ def graph_health(ids: list[str], model: PlaybackModel, loops: list[Loop | None],
     """
     M = len(ids)
     warnings: list[str] = []
+    messages: list[dict] = []
+
+    def coded(code: str, **params) -> None:
+        messages.append({"code": code, "params": params})
     unusable_idx = [k for k in range(len(transitions)) if not model.usable(k)]
     for k in unusable_idx:
         t = transitions[k]
         warnings.append(f"transition {ids[t.source]} -> {ids[t.target]} (frame {t.from_frame} -> {t.to_frame}) can never be "
                         f"taken: no way into {ids[t.source]} passes frame {t.from_frame} before it")
+        coded("health.unusable_transition", source=ids[t.source], target=ids[t.target], from_frame=int(t.from_frame),
+              to_frame=int(t.to_frame))
     for t in transitions:
         lt = loops[t.target]
         if lt is not None and t.to_frame > lt.end:
@@ -99,6 +110,8 @@ def graph_health(ids: list[str], model: PlaybackModel, loops: list[Loop | None],
                 f"transition {ids[t.source]} -> {ids[t.target]} lands at frame {t.to_frame}, after {ids[t.target]}'s loop "
                 f"end {lt.end}: the player plays on and cuts back to the loop start"
             )
+            coded("health.lands_after_loop", source=ids[t.source], target=ids[t.target], to_frame=int(t.to_frame),
+                  loop_end=int(lt.end))
     bridges = [k for k, t in enumerate(transitions) if t.synthesized]
     for k in bridges:
         t = transitions[k]
@@ -109,24 +122,34 @@ def graph_health(ids: list[str], model: PlaybackModel, loops: list[Loop | None],
         why = "shorten switch waits" if t.purpose == "shortcut" else "connect the graph"
         warnings.append(f"bridge {ids[t.source]} -> {ids[t.target]} (frame {t.from_frame} -> {t.to_frame}) was synthesized to "
                         f"{why}: cost {per:.3f} m per joint{above}, blended over {2 * n / fps:.2f} s")
+        coded("health.bridge_shortcut" if t.purpose == "shortcut" else "health.bridge_join", source=ids[t.source],
+              target=ids[t.target], from_frame=int(t.from_frame), to_frame=int(t.to_frame),
+              cost_per_joint=round(float(per), 4),
+              threshold_ratio=round(float(per / threshold_per_joint), 2) if threshold_per_joint else None,
+              blend_s=round(2 * n / fps, 3))
     reach = model.reach()
     off = ~np.eye(M, dtype=bool)
     share = float(reach[off].mean()) if M > 1 else 1.0
     no_loop = [i for i in range(M) if loops[i] is None]
     for i in no_loop:
         warnings.append(f"{ids[i]} has no loop: it plays through once, then the player heads back to a motion with a loop")
+        coded("health.no_loop", motion=ids[i])
     dead, unreach = [], []
     if M > 1:
         for i in range(M):
             if not reach[i][off[i]].any():
                 dead.append(i)
                 warnings.append(f"{ids[i]} is a dead end: no other motion can be reached from it, so a viewer who reaches it cannot switch away")
+                coded("health.dead_end", motion=ids[i])
             if not reach[:, i][off[:, i]].any():
                 unreach.append(i)
                 warnings.append(f"{ids[i]} is unreachable: no other motion leads to it")
+                coded("health.unreachable", motion=ids[i])
         missing = [(a, b) for a in range(M) for b in range(M) if a != b and not reach[a, b]]
         if missing and len(missing) <= 10:
             warnings.append("no way from " + ", ".join(f"{ids[a]} to {ids[b]}" for a, b in missing))
+            coded("health.no_way", pairs=[[ids[a], ids[b]] for a, b in missing])
         elif missing:
             warnings.append(f"{len(missing)} of {M * (M - 1)} ordered motion pairs have no way between them")
-    return Health(reach, share, dead, unreach, no_loop, unusable_idx, bridges, warnings)
+            coded("health.pairs_missing", missing=len(missing), pairs=M * (M - 1))
+    return Health(reach, share, dead, unreach, no_loop, unusable_idx, bridges, warnings, messages)
