@@ -47,6 +47,9 @@ def write_ply_sequence(result, clip: Clip, out: Path, progress=None) -> dict:
                          "command line, give --recordings with the files of the build); choose bvh, glb or a video")
     out = Path(out)
     as_zip = out.suffix.lower() == ".zip"
+    if not as_zip and out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "frames.json").is_file())):
+        raise ValueError(f"{out} exists and is not an earlier PLY export (no frames.json in it); give a new folder "
+                         "or a .zip file, so nothing else there is replaced")
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     names, counts, index = [], [], []
     try:

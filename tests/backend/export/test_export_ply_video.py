@@ -58,6 +58,12 @@ def test_ply_folder_of_a_motion(result, tmp_path):
     assert len(files) == rep["frames"] + 1 == result.motions[1].n_frames + 1 and "frames.json" in files
     head = (tmp_path / "m2" / "frame_000010.ply").read_bytes()[:300]
     assert head.startswith(b"ply\nformat binary_little_endian 1.0\n") and b"property uchar red" in head
+    export_result(result, "ply", tmp_path / "m2", motion="m2")  # an earlier export is replaced
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("keep me")
+    with pytest.raises(ValueError, match="not an earlier PLY export"):
+        export_result(result, "ply", tmp_path / "other", motion="m2")
+    assert [p.name for p in (tmp_path / "other").iterdir()] == ["notes.txt"]
 
 
 def _probe(ffprobe, path):
