@@ -46,6 +46,10 @@ from kinegraph.motion.transitions import Query, Transition, motion_ranges, pair_
 #: of ``add_shortcuts``. 2 rather than 1: the second best often helps more pairs onward (on four
 #: Kinder-Gator adults 1 left p888 with 5 bridges where 2 found 12 that help); more costs build time.
 _TRIALS_PER_LOOP = 2
+#: Weight of the overall figures' excess (seconds) against the sum of the pairs' in a shortcut
+#: round's score: large, so a trial that brings the overall median or worst nearer its target wins
+#: over one that only helps pairs far beyond it (the targets are on the overall figures).
+_FIGURE_WEIGHT = 100.0
 
 __all__ = ["bridge_half_width", "rest_frames", "components", "bridge_queries", "add_bridges", "add_shortcuts"]
 
@@ -351,9 +355,21 @@ def add_shortcuts(
         return out
 
     def excess_of(model) -> tuple[float, dict[int, float]]:
-        per = {a: sum(_pair_excess(model, a, b, fps, bp.latency_median_s, bp.latency_worst_s)[0] for b in range(M) if b != a)
-               for a in looped}
-        return sum(per.values()), per
+        """The graph's excess over the targets: the overall figures' own (the median over pairs of
+        the per-pair medians, the worst over pairs; weighted by ``_FIGURE_WEIGHT``) plus every
+        pair's, which tells apart trials that leave the overall figures where they are; and the
+        pairs' excess per loop."""
+        figs = {(a, b): _pair_excess(model, a, b, fps, bp.latency_median_s, bp.latency_worst_s) for a in looped for b in range(M) if b != a}
+        per = {a: sum(figs[(a, b)][0] for b in range(M) if b != a) for a in looped}
+        total = sum(per.values())
+        if figs:
+            med = float(np.median([v[1] for v in figs.values()]))
+            worst = max(v[2] for v in figs.values())
+            if bp.latency_median_s > 0:
+                total += _FIGURE_WEIGHT * max(0.0, med - bp.latency_median_s)
+            if bp.latency_worst_s > 0:
+                total += _FIGURE_WEIGHT * max(0.0, worst - bp.latency_worst_s)
+        return total, per
 
     def _scored(a: int) -> list[Transition]:
         # score a's candidates by how much they shorten its tap moments' waits (to the target's
@@ -390,7 +406,7 @@ def add_shortcuts(
 
     model = model_of(n_frames, loops, trans, params.splice.n)
     total, per = excess_of(model)
-    while total > 0:
+    while total > 1e-9:
         check(cancel, "shortcuts")
         if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (len(trans) + 1):
             break

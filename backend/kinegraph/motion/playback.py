@@ -112,6 +112,13 @@ class PlaybackModel:
         self._G: dict[int, np.ndarray] = {}
         self._next: dict[int, np.ndarray] = {}
         self._loop: dict[int, np.ndarray] = {}
+        self._lw: dict[int, np.ndarray] = {}
+        self._tap_grid: dict[int, np.ndarray] = {}
+        self._target = np.array([t.target for t in self.trans], dtype=np.int64)
+        self._out_pos = np.zeros(len(self.trans), dtype=np.int64)
+        for v in self.out:
+            for pos, k in enumerate(v):
+                self._out_pos[k] = pos
         self._taps: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ ranges
@@ -188,6 +195,13 @@ class PlaybackModel:
             self._routes(b)
         return self._G[b]
 
+    def _land_waits(self, m: int) -> np.ndarray:
+        """(transitions into m, transitions out of m): ``wait`` from standing where each one into
+        m lands until each one out of m shows its first frame (cached per model)."""
+        if m not in self._lw:
+            self._lw[m] = self._wait_grid(m, self._land[self._into[m]][:, None], self._entry[self._outa[m]][None, :])
+        return self._lw[m]
+
     def _routes(self, b: int) -> None:
         """Dijkstra backwards from the transitions into b: G, the route's next transition (the
         lowest-index minimiser, as a plan made at the end of the transition chooses) and the
@@ -211,16 +225,17 @@ class PlaybackModel:
             es = self._into[src]
             if not len(es):
                 continue
-            nd = self._span[es] + self.waits(src, self._land[es], int(self._entry[i])) + d
-            for e, v in zip(es.tolist(), nd.tolist()):
-                if self.trans[e].target == b or done[e]:
-                    continue
-                # every wait is at least one step, so all of e's minimisers are popped before e
-                if v < g[e] or (v == g[e] and i < nxt[e]):
-                    if v < g[e]:
-                        heapq.heappush(heap, (v, e))
-                    g[e] = v
-                    nxt[e] = i
+            nd = self._span[es] + self._land_waits(src)[:, self._out_pos[i]] + d
+            ge = g[es]
+            # every wait is at least one step, so all of e's minimisers are popped before e
+            better = (self._target[es] != b) & ~done[es] & ((nd < ge) | ((nd == ge) & (i < nxt[es])))
+            if not better.any():
+                continue
+            strict = better & (nd < ge)
+            g[es[better]] = nd[better]
+            nxt[es[better]] = i
+            for e, v in zip(es[strict].tolist(), nd[strict].tolist()):
+                heapq.heappush(heap, (v, e))
         loop = np.full(T, INF)
         for i in order:  # a transition's next one was popped before it
             t = self.trans[i]
@@ -305,23 +320,28 @@ class PlaybackModel:
         transition (-1 where b cannot be reached)."""
         if (a, b) in self._taps:
             return self._taps[(a, b)]
-        tp = self.taps(a)
-        f = np.array([x[0] for x in tp], dtype=np.int64)
-        r = np.array([x[1] for x in tp], dtype=np.float64)
+        if a not in self._tap_grid:
+            tp = self.taps(a)
+            f = np.array([x[0] for x in tp], dtype=np.int64)
+            r = np.array([x[1] for x in tp], dtype=np.float64)
+            # r + wait from every tap moment (columns) until each transition out of a (rows)
+            self._tap_grid[a] = r[None, :] + self._wait_grid(a, f[None, :], self._entry[self._outa[a]][:, None])
+        RW = self._tap_grid[a]
         g = self.G(b)
         outs = self._outa[a]
-        outs = outs[np.isfinite(g[outs])] if len(outs) else outs
-        total = np.full(len(tp), INF)
-        first = np.full(len(tp), -1, dtype=np.int64)
-        if len(outs) and len(tp):
-            W = self._wait_grid(a, f[None, :], self._entry[outs][:, None])
-            S = r[None, :] + W + g[outs][:, None]
+        usable = np.isfinite(g[outs]) if len(outs) else np.zeros(0, dtype=bool)
+        outs = outs[usable]
+        n_taps = RW.shape[1]
+        total = np.full(n_taps, INF)
+        first = np.full(n_taps, -1, dtype=np.int64)
+        if len(outs) and n_taps:
+            S = RW[usable] + g[outs][:, None]
             k = np.argmin(S, axis=0)  # the first minimum: the lowest transition index on ties
-            total = S[k, np.arange(len(tp))]
+            total = S[k, np.arange(n_taps)]
             first = np.where(np.isfinite(total), outs[k], -1)
         g1 = self.loop_G(b)
         ok = first >= 0
-        frame, loop = total, np.full(len(tp), INF)
+        frame, loop = total, np.full(n_taps, INF)
         loop[ok] = frame[ok] - g[first[ok]] + g1[first[ok]]
         self._taps[(a, b)] = (loop, frame, first)
         return loop, frame, first
