@@ -8,6 +8,7 @@ import { LibraryPanel } from './library-panel.js';
 import { KioskPanel } from './kiosk-panel.js';
 import { AnimationsPanel } from './animations-panel.js';
 import { InspectPanel } from './inspect-panel.js';
+import { EditFields } from './edit-fields.js';
 import { PublishPanel } from './publish-panel.js';
 import { DownloadPanel } from './download-panel.js';
 import { GraphView } from './graph-view.js';
@@ -31,6 +32,7 @@ class App {
 		this.kiosk = new KioskPanel( editor, this.library );
 		this.animations = new AnimationsPanel( editor, this );
 		this.inspect = new InspectPanel( editor, this );
+		this.editFields = new EditFields( editor );
 		this.publish = new PublishPanel( editor );
 		this.download = new DownloadPanel( editor );
 		this.graphView = new GraphView( editor, $( 'graph-view' ) );

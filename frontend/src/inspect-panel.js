@@ -139,7 +139,8 @@ export class InspectPanel {
 
 		} );
 		table.append( body );
-		box.append( el( 'div', { style: 'max-height: 18em; overflow: auto' }, table ) );
+		// focusable, so the keyboard scrolls it too
+		box.append( el( 'div', { style: 'max-height: 18em; overflow: auto', tabIndex: 0, role: 'region', 'aria-label': t( 'quality' ) }, table ) );
 		if ( ( q.latency || [] ).length ) {
 
 			// per ordered pair: until the first frame of `to`, until its loop, and the median tap's route
