@@ -45,6 +45,10 @@ CODES: dict[str, str] = {
     "share.no_version": "the animation has no built version",
     "share.revoked": "the share is revoked",
     "job.already_ended": "the job has already ended ({status})",
+    "agent.info_too_large": "info is larger than 8 KiB; send a short summary",
+    "agent.start_needs_name": "a start command needs the take's name",
+    "agent.no_command": "no command {id!r} for this agent",
+    "agent.not_its_capture": "capture_id {id!r} is not a capture this agent opened",
     # ------------------------------------------------------------ job errors
     "job.failed": "{detail}",
     "job.internal": "internal error {kind}: {detail}",

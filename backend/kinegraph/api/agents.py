@@ -46,7 +46,7 @@ def public(a: Agent) -> AgentPublic:
 def heartbeat(user: Uploader, body: AgentHeartbeat, db: DbDep) -> HeartbeatAnswer:
     """Report the agent's state; answers its pending commands (and marks them delivered)."""
     if len(json.dumps(body.info)) > 8192:
-        raise ApiError(422, "info is larger than 8 KiB; send a short summary")
+        raise ApiError(422, code="agent.info_too_large")
     agent = db.scalar(select(Agent).where(Agent.token_id == user.token_id))
     now = utcnow()
     if agent is None:
@@ -74,7 +74,7 @@ def list_agents(_: Reader, db: DbDep) -> list[AgentPublic]:
 def command(_: Editor, agent: AgentDep, body: CommandCreate, db: DbDep) -> Any:
     """Ask an agent to start a take (with its name) or stop the current one."""
     if body.action == "start" and not body.name:
-        raise ApiError(422, "a start command needs the take's name")
+        raise ApiError(422, code="agent.start_needs_name")
     c = AgentCommand(agent_id=agent.id, action=body.action, args={"name": body.name} if body.name else {})
     db.add(c)
     db.commit()
@@ -94,11 +94,11 @@ def result(user: Uploader, command_id: str, body: CommandResult, db: DbDep) -> A
     c = db.get(AgentCommand, command_id)
     agent = db.get(Agent, c.agent_id) if c else None
     if c is None or agent is None or agent.token_id != user.token_id:
-        raise ApiError(404, f"no command {command_id!r} for this agent")
+        raise ApiError(404, code="agent.no_command", params={"id": command_id})
     if body.capture_id is not None:  # a take this agent opened, never another agent's
         cap = db.get(Capture, body.capture_id)
         if cap is None or not may_use(user, cap):
-            raise ApiError(422, f"capture_id {body.capture_id!r} is not a capture this agent opened")
+            raise ApiError(422, code="agent.not_its_capture", params={"id": body.capture_id})
     if c.status not in ("done", "failed"):
         c.status, c.finished_at = body.status, utcnow()
         c.result = body.model_dump(exclude={"status"}, exclude_none=True)
