@@ -21,7 +21,7 @@ from kinegraph.api import api_router
 from kinegraph.api.errors import install_error_handlers
 from kinegraph.api.limits import BodyLimitMiddleware
 from kinegraph.api.auth import ensure_admin
-from kinegraph.blobs import BlobStore
+from kinegraph.blob_stores import open_blob_store
 from kinegraph.db.chunk_cleanup import sweep_finished_chunks
 from kinegraph.db.session import make_engine, make_session_factory, migrate, session_scope
 from kinegraph.db.store import sweep_orphan_versions
@@ -146,7 +146,7 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
         app.state.engine = engine
         app.state.health_engine = make_engine(settings.database_url)
         app.state.session_factory = make_session_factory(engine)
-        app.state.blobs = BlobStore(settings.blob_dir)
+        app.state.blobs = open_blob_store(settings)
         app.state.blobs.sweep_temp(["versions", "motions", "captures"])
         with app.state.session_factory() as db:
             sweep_orphan_versions(db, app.state.blobs)

@@ -41,6 +41,20 @@ class Settings(BaseSettings):
     data_dir: Path = Path("data")  # root of the default database file and blob folder
     database_url: str = ""  # SQLAlchemy URL; empty -> sqlite file in data_dir
     blob_dir: Path | None = None  # blob folder; None -> data_dir/blobs
+    # Object storage (backend/docs/deployment.md): s3://bucket/prefix puts every blob in a bucket (no shared disk);
+    # empty keeps the folder blob_dir. Credentials: boto3's usual AWS_* environment variables, never a setting.
+    blob_url: str = ""  # "" or file:// -> the folder blob_dir; s3://bucket/prefix -> an S3-compatible store
+    s3_endpoint_url: str = ""  # e.g. http://minio:9000; empty -> AWS (or boto3's AWS_ENDPOINT_URL)
+    s3_region: str = ""  # empty -> boto3's AWS_DEFAULT_REGION / profile
+    s3_addressing_style: Literal["auto", "path", "virtual"] = "auto"  # auto: path-style when an endpoint is set
+    s3_multipart_bytes: int = Field(16 * 1024 * 1024, ge=5 * 1024 * 1024)  # objects above this go up (and down) in parts of this size
+    blob_presigned_redirects: bool = False  # public package files: 307 to a presigned bucket URL instead of through the API
+    blob_presign_seconds: int = Field(300, ge=10, le=7 * 24 * 3600)  # lifetime of a presigned URL
+    scratch_dir: Path | None = None  # local temporary files (uploads in flight, job downloads); None -> data_dir/tmp
+    # Health, metrics and logs
+    metrics_token: SecretStr | None = None  # GET /metrics needs "Authorization: Bearer <this>"; unset -> /metrics is off (404)
+    log_format: Literal["text", "json"] = "text"  # json: one JSON object a line with request id, job id, token name
+    worker_seen_seconds: float = Field(60.0, gt=0)  # /readyz wants a job worker heard from within this
     job_runner: Literal["inprocess", "celery"] = "inprocess"  # where build jobs run
     job_workers: int = Field(1, ge=1, le=64)  # process-pool size of the in-process runner
     job_lease_seconds: float = Field(30.0, gt=0)  # a running job whose lease lapses is re-queued
@@ -75,7 +89,7 @@ class Settings(BaseSettings):
     migrate_on_start: bool = True  # run `alembic upgrade head` when the app starts
     start_runner: bool = True  # start the in-process job dispatcher with the app
 
-    @field_validator("admin_token", "blob_dir", mode="before")
+    @field_validator("admin_token", "blob_dir", "scratch_dir", "metrics_token", mode="before")
     @classmethod
     def _empty_is_unset(cls, v):
         return None if v == "" else v
@@ -86,6 +100,15 @@ class Settings(BaseSettings):
             self.database_url = f"sqlite:///{(self.data_dir / 'kinegraph.db').resolve()}"
         if self.blob_dir is None:
             self.blob_dir = self.data_dir / "blobs"
+        if self.scratch_dir is None:
+            self.scratch_dir = self.data_dir / "tmp"
+        if self.blob_url.startswith("file://"):
+            self.blob_dir, self.blob_url = Path(self.blob_url[len("file://"):]), ""
+        elif self.blob_url:
+            if not self.blob_url.startswith("s3://") or not self.blob_url[5:].split("/", 1)[0]:
+                raise ValueError("KINEGRAPH_BLOB_URL must be empty, file:///folder or s3://bucket/prefix")
+        if self.metrics_token is not None and len(self.metrics_token.get_secret_value()) < 16:
+            raise ValueError("KINEGRAPH_METRICS_TOKEN must be at least 16 characters")
         if not self.public_base_url:
             self.public_base_url = f"http://{lan_address()}:{self.port}"
         self.public_base_url = self.public_base_url.rstrip("/")
@@ -102,6 +125,10 @@ class Settings(BaseSettings):
                 raise ValueError("serving the network with a loopback public_base_url makes share links "
                                  "unreachable; set KINEGRAPH_PUBLIC_BASE_URL")
         return self
+
+    @property
+    def uses_bucket(self) -> bool:
+        return self.blob_url.startswith("s3://")
 
     @property
     def is_sqlite(self) -> bool:

@@ -41,12 +41,12 @@ _BLOCK = 65_536
 
 
 @lru_cache(maxsize=32)
-def _cached_frame(path: str, size: int, points: int) -> tuple[bool, np.ndarray, np.ndarray]:
+def _cached_frame(blobs: Any, key: str, size: int, points: int) -> tuple[bool, np.ndarray, np.ndarray]:
     """(valid, joints (J, 3), sampled cloud (n, 3)) of a stored chunk's last frame, read by slices
     (the chunk was checked when stored): a poll reads a few kB, never the whole chunk, and a
     repeated poll of the same chunk reads nothing. Arrays are cached (at most 600 kB an entry),
     not their JSON lists."""
-    with StoredNpz(path) as z:
+    with StoredNpz(blobs.open(key)) as z:
         f = z.shape("joints")[0] - 1
         joints = np.round(z.rows("joints", f, f + 1)[0].astype(np.float64), 4)
         if "valid" in z.members:
@@ -65,6 +65,5 @@ def _cached_frame(path: str, size: int, points: int) -> tuple[bool, np.ndarray, 
 
 
 def _last_frame(blobs, key: str, points: int) -> dict[str, Any]:
-    path = blobs.path(key)
-    valid, joints, cloud = _cached_frame(str(path), path.stat().st_size, points)
+    valid, joints, cloud = _cached_frame(blobs, key, blobs.size(key), points)
     return {"valid": valid, "joints": joints.tolist(), "points": np.round(cloud.astype(np.float64), 4).tolist()}

@@ -8,7 +8,7 @@ from typing import Annotated, Any
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
-from kinegraph.blobs import BlobStore
+from kinegraph.blobs import BlobStorage
 from kinegraph.settings import Settings, get_settings
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
@@ -48,12 +48,12 @@ def get_db(request: Request) -> Iterator[Session]:
         s.close()
 
 
-def get_blobs(request: Request) -> BlobStore:
+def get_blobs(request: Request) -> BlobStorage:
     return request.app.state.blobs
 
 
 DbDep = Annotated[Session, Depends(get_db)]
-BlobsDep = Annotated[BlobStore, Depends(get_blobs)]
+BlobsDep = Annotated[BlobStorage, Depends(get_blobs)]
 
 
 def not_found(what: str, id_: str) -> ApiError:

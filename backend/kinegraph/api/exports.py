@@ -14,13 +14,14 @@ from datetime import datetime
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, Query
-from fastapi.responses import FileResponse
+from fastapi.responses import Response
 from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import select
 
 from kinegraph.api.animations import AnimationDep, VersionDep
 from kinegraph.api.auth import Editor, Reader
-from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep
+from kinegraph.api import blob_files
+from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep
 from kinegraph.db.models import GraphVersion, Job
 from kinegraph.db.store import read_graph_json
 from kinegraph.jobs.rows import new_job
@@ -156,8 +157,8 @@ def get_one(_: Reader, job: ExportDep) -> ExportPublic:
 
 @router.get("/{animation_id}/exports/{export_id}/download",
             responses={200: {"content": {m: {} for m in sorted(set(MEDIA.values()))}}})
-def download(_: Reader, job: ExportDep, db: DbDep, blobs: BlobsDep,
-             file: str | None = Query(None, description="another file of the export (default: the main one)")) -> FileResponse:
+def download(_: Reader, job: ExportDep, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
+             file: str | None = Query(None, description="another file of the export (default: the main one)")) -> Response:
     """The export's main file (or ``file``), streamed from storage."""
     from kinegraph.jobs.export import export_prefix
 
@@ -172,7 +173,6 @@ def download(_: Reader, job: ExportDep, db: DbDep, blobs: BlobsDep,
     name = file if file is not None else p.get("filename")
     if version is None or not name or not _FILE.match(name) or name not in files:
         raise ApiError(404, f"no file {name!r} in this export; it has {files}")
-    path = blobs.path(f"{export_prefix(version, job.id)}/{name}")
-    if not path.is_file():
-        raise ApiError(404, f"the files of this export are gone (its version was deleted); export again")
-    return FileResponse(path, media_type=MEDIA.get(name.rsplit(".", 1)[-1], "application/octet-stream"), filename=name)
+    return blob_files.download(blobs, settings, f"{export_prefix(version, job.id)}/{name}", filename=name,
+                               media_type=MEDIA.get(name.rsplit(".", 1)[-1], "application/octet-stream"),
+                               missing="the files of this export are gone (its version was deleted); export again")

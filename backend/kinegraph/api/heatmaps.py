@@ -9,6 +9,7 @@ display: each cell holds the least DistMotion of the frame pairs it covers, so a
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from typing import Any
@@ -60,10 +61,11 @@ def distance(_: Reader, version: VersionDep, blobs: BlobsDep,
         if mid not in ids:
             raise ApiError(422, f"{name}={mid!r} is not a motion of this graph; use one of {ids}")
     ia, ib = ids.index(a), ids.index(b)
-    path = blobs.path(f"{version.blob_prefix}/result/skeletons.npz")
-    if not path.is_file():
-        raise ApiError(404, "this version has no stored skeletons; build the animation again")
-    with np.load(path, allow_pickle=False) as z:
+    try:
+        stored = blobs.get(f"{version.blob_prefix}/result/skeletons.npz")
+    except KeyError:
+        raise ApiError(404, "this version has no stored skeletons; build the animation again") from None
+    with np.load(io.BytesIO(stored), allow_pickle=False) as z:
         A, va = z[f"joints_{ia}"], z[f"valid_{ia}"].astype(bool)
         B, vb = z[f"joints_{ib}"], z[f"valid_{ib}"].astype(bool)
         masks = z["joint_masks"].astype(bool)

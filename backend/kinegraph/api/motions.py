@@ -231,8 +231,8 @@ def frames(_: Reader, row: MotionDep, blobs: BlobsDep, settings: SettingsDep,
     stop = row.frames if stop is None else stop
     if not start < stop <= row.frames:
         raise ApiError(422, code="motion.frame_range", params={"start": start, "stop": stop, "frames": row.frames})
-    path = blobs.path(row.blob_key)
-    with StoredNpz(path) as z:
+    reader = lambda: blobs.open(row.blob_key)  # noqa: E731 - a new reader per use: the answer streams after this returns
+    with StoredNpz(reader()) as z:
         cloud = points and "points" in z.members and "point_offsets" in z.members
         offs = z.whole("point_offsets").astype(np.int64) if cloud else None
     nxt = None
@@ -253,10 +253,10 @@ def frames(_: Reader, row: MotionDep, blobs: BlobsDep, settings: SettingsDep,
         headers = {"Link": f'</api/v1/motions/{row.id}/frames?{q}>; rel="next"', "X-Kinegraph-Next-Start": str(nxt)}
     if format == "json":
         head = {"id": row.id, "name": row.name, "fps": row.fps, "start": start, "stop": stop, "next_start": nxt}
-        return StreamingResponse(_json_frames(path, head, start, stop, offs), media_type="application/json",
+        return StreamingResponse(_json_frames(reader, head, start, stop, offs), media_type="application/json",
                                  headers=headers)
     headers["Content-Disposition"] = f'attachment; filename="{row.id}_{start}_{stop}.npz"'
-    return StreamingResponse(_npz_frames(path, row.name, start, stop, offs), media_type="application/octet-stream",
+    return StreamingResponse(_npz_frames(reader, row.name, start, stop, offs), media_type="application/octet-stream",
                              headers=headers)
 
 
@@ -288,9 +288,9 @@ def _frame_members(z: StoredNpz, offs: np.ndarray | None) -> list[str]:
     return names
 
 
-def _json_frames(path, head: dict, start: int, stop: int, offs: np.ndarray | None):
+def _json_frames(reader, head: dict, start: int, stop: int, offs: np.ndarray | None):
     """The JSON answer, one block of frames at a time (the same text ``json.dumps`` of the whole gives)."""
-    with StoredNpz(path) as z:
+    with StoredNpz(reader()) as z:
         yield json.dumps(head, separators=(",", ":"))[:-1]
         for name in _frame_members(z, offs):
             yield f',"{name}":['
@@ -323,10 +323,10 @@ class _Pipe:
         return out
 
 
-def _npz_frames(path, name: str, start: int, stop: int, offs: np.ndarray | None):
+def _npz_frames(reader, name: str, start: int, stop: int, offs: np.ndarray | None):
     """An uncompressed npz of the frames (a motion file again), streamed member by member."""
     pipe = _Pipe()
-    with StoredNpz(path) as z, zipfile.ZipFile(pipe, "w", zipfile.ZIP_STORED) as zf:
+    with StoredNpz(reader()) as z, zipfile.ZipFile(pipe, "w", zipfile.ZIP_STORED) as zf:
         for key in _frame_members(z, offs):
             shape, dtype, *_ = z.members[key]
             if key == "point_offsets":

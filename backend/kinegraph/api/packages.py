@@ -1,4 +1,10 @@
-"""Serving viewer-package files and graph.json of a version: ETag, 304, gzip, Cache-Control."""
+"""Serving viewer-package files and graph.json of a version: ETag, 304, gzip, Cache-Control.
+
+A version's files never change once it is committed (an edit makes a new version), so with a
+bucket as the blob store their bytes are kept in a bounded in-memory cache (a tablet reload does
+not go back to the bucket), and ``KINEGRAPH_BLOB_PRESIGNED_REDIRECTS`` sends package files as a
+307 to a presigned bucket URL instead (manifest.json and graph.json always come from the API).
+"""
 
 from __future__ import annotations
 
@@ -11,8 +17,9 @@ from collections import OrderedDict
 from fastapi import Request
 from fastapi.responses import Response
 
+from kinegraph.api.blob_files import redirect
 from kinegraph.api.deps import ApiError
-from kinegraph.blobs import BlobStore
+from kinegraph.blobs import BlobStorage
 from kinegraph.db.models import GraphVersion
 from kinegraph.db.store import package_key, read_graph_json
 
@@ -57,6 +64,50 @@ class _GzipCache:
 _GZIP = _GzipCache()
 
 
+class _BodyCache:
+    """Bytes of immutable blobs of a remote store (committed versions' files), least recently used out."""
+
+    def __init__(self, max_bytes: int = 128 * 1024 * 1024) -> None:
+        self.max_bytes, self.size = max_bytes, 0
+        self.items: OrderedDict[tuple[int, str], bytes] = OrderedDict()
+        self.lock = threading.Lock()
+
+    def get(self, blobs: BlobStorage, key: str) -> bytes:
+        if blobs.kind == "folder":  # the page cache of the OS does this for a folder
+            return blobs.get(key)
+        k = (id(blobs), key)
+        with self.lock:
+            hit = self.items.get(k)
+            if hit is not None:
+                self.items.move_to_end(k)
+                return hit
+        data = blobs.get(key)
+        with self.lock:
+            if k not in self.items and len(data) <= self.max_bytes // 4:
+                self.items[k] = data
+                self.size += len(data)
+                while self.size > self.max_bytes:
+                    _k, old = self.items.popitem(last=False)
+                    self.size -= len(old)
+        return data
+
+
+_BODIES = _BodyCache()
+#: version id -> the names of its package files (for 404s without a bucket round trip when redirecting)
+_NAMES: OrderedDict[tuple[int, str], frozenset[str]] = OrderedDict()
+
+
+def _package_names(blobs: BlobStorage, version: GraphVersion) -> frozenset[str]:
+    k = (id(blobs), version.id)
+    names = _NAMES.get(k)
+    if names is None:
+        names = frozenset(key.rsplit("/", 1)[-1] for key in blobs.list(f"{version.blob_prefix}/package"))
+        _NAMES[k] = names
+        while len(_NAMES) > 1024:
+            _NAMES.popitem(last=False)
+    return names
+
+
 def file_response(request: Request, data: bytes, etag: str, media_type: str, cache: str) -> Response:
     """``data`` with its ETag; 304 when If-None-Match matches; gzip when the client accepts it."""
     headers = {"ETag": etag, "Cache-Control": cache, "Vary": "Accept-Encoding"}
@@ -71,21 +122,28 @@ def file_response(request: Request, data: bytes, etag: str, media_type: str, cac
     return Response(data, media_type=media_type, headers=headers)
 
 
-def package_file(request: Request, blobs: BlobStore, version: GraphVersion, name: str, cache: str = REVALIDATE) -> Response:
+def package_file(request: Request, blobs: BlobStorage, version: GraphVersion, name: str, cache: str = REVALIDATE) -> Response:
     """One file of a version's viewer package."""
     if not _NAME.match(name) or name.startswith("."):
         raise ApiError(404, f"no package file {name!r}")
     if not version.has_package:
         raise ApiError(404, "this version has no viewer package (the encoder was not available when it was built); "
                             "build the animation again")
+    settings = request.app.state.settings
+    if name != "manifest.json" and settings.blob_presigned_redirects and blobs.kind != "folder":
+        if name not in _package_names(blobs, version):
+            raise ApiError(404, f"no package file {name!r}; start from manifest.json")
+        r = redirect(blobs, settings, package_key(version, name), media_type=_media(name))
+        if r is not None:
+            return r
     try:
-        data = blobs.get(package_key(version, name))
+        data = _BODIES.get(blobs, package_key(version, name))
     except KeyError:
         raise ApiError(404, f"no package file {name!r}; start from manifest.json") from None
     return file_response(request, data, _etag(version, name, data), _media(name), cache)
 
 
-def graph_file(request: Request, blobs: BlobStore, version: GraphVersion, cache: str) -> Response:
+def graph_file(request: Request, blobs: BlobStorage, version: GraphVersion, cache: str) -> Response:
     """The graph.json of a version."""
-    data = read_graph_json(blobs, version)
+    data = _BODIES.get(blobs, f"{version.blob_prefix}/graph.json") if blobs.kind != "folder" else read_graph_json(blobs, version)
     return file_response(request, data, _etag(version, "graph.json", data), "application/json", cache)

@@ -69,7 +69,7 @@ def ensure_demo(settings) -> tuple[str, str]:
     from sqlalchemy import select
 
     from kinegraph.api.shares import publish
-    from kinegraph.blobs import BlobStore
+    from kinegraph.blob_stores import open_blob_store
     from kinegraph.db.models import Animation, GraphVersion, Share
     from kinegraph.db.session import make_engine, make_session_factory
     from kinegraph.db.store import store_motion
@@ -79,7 +79,7 @@ def ensure_demo(settings) -> tuple[str, str]:
 
     engine = make_engine(settings.database_url)
     factory = make_session_factory(engine)
-    blobs = BlobStore(settings.blob_dir)
+    blobs = open_blob_store(settings)
     try:
         with factory() as db:
             anim = db.scalar(select(Animation).where(Animation.demo.is_(True)).order_by(Animation.created_at))

@@ -5,8 +5,9 @@ are gathered in memory; the cloud is written straight into the ``points.npy`` me
 output ``.npz`` as each chunk is read, and colours go to a side file copied in afterwards, so
 memory stays at one chunk plus the skeleton however long the take is. The result is the same
 file ``kinegraph.motion.io.save_npz`` writes (its members are copied from a skeleton-only
-``save_npz``), written to a temporary file and moved into place with ``os.replace``: readers
-see the whole motion or none. Its digest is ``db.store.motion_digest`` of the motion, computed
+``save_npz``), written to a temporary file of the store and put in place whole
+(``BlobStorage.put_file``: a rename in the folder, one upload to a bucket): readers see the whole
+motion or none. Its digest is ``db.store.motion_digest`` of the motion, computed
 by streaming the file back.
 """
 
@@ -16,7 +17,6 @@ import contextlib
 import hashlib
 import io
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +24,7 @@ from typing import Any, BinaryIO, Callable, Sequence
 
 import numpy as np
 
-from kinegraph.blobs import BlobStore, fsync_dir
+from kinegraph.blobs import BlobStorage
 from kinegraph.db.store import hash_array
 from kinegraph.motion.io.chunk_format import ChunkError, parse_chunk
 from kinegraph.motion.types import Motion
@@ -94,7 +94,7 @@ def _hash_member(h: Any, zf: zipfile.ZipFile, name: str, shape: tuple[int, ...],
 
 
 def assemble_motion(
-    blobs: BlobStore,
+    blobs: BlobStorage,
     chunks: Sequence[ChunkRef],
     header: CaptureHeader,
     key: str,
@@ -107,7 +107,7 @@ def assemble_motion(
 
     Parameters
     ----------
-    blobs : BlobStore
+    blobs : BlobStorage
         Holds the chunk blobs and receives the motion.
     chunks : sequence of ChunkRef
         Chunks 0..N-1 in order; each is read and checked again (``parse_chunk``).
@@ -143,11 +143,9 @@ def assemble_motion(
     conf = np.empty((n_frames, n_joints), np.uint8)
     valid = np.empty(n_frames, bool)
     offsets = np.zeros(n_frames + 1, np.int64)
-    dest = blobs.path(key)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=".tmp-", dir=dest.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
+    # written to a temporary file of the store (beside the motion in the folder store, in scratch for
+    # a bucket) and put in place whole by put_file: no reader sees half a motion
+    tmp = blobs.temp_path(key)
     colors_tmp: Path | None = None
     try:
         with open(tmp, "wb") as out:
@@ -171,9 +169,8 @@ def assemble_motion(
                             points_f = zf.open("points.npy", "w", force_zip64=True)
                             _npy_header(points_f, (n_points, 3), np.float32)
                         if has_colors:
-                            fd, name = tempfile.mkstemp(prefix=".tmp-", dir=dest.parent)
-                            colors_tmp = Path(name)
-                            colors_f = os.fdopen(fd, "wb")
+                            colors_tmp = blobs.temp_path(key)
+                            colors_f = open(colors_tmp, "wb")
                     if (ch.points is not None) != has_cloud:
                         raise ChunkError(422, "only some chunks carry a point cloud; "
                                               "send points in every chunk or in none")
@@ -245,8 +242,7 @@ def assemble_motion(
             else:
                 hash_array(h, "colors", None)
         size = tmp.stat().st_size
-        os.replace(tmp, dest)
-        fsync_dir(dest.parent)
+        blobs.put_file(key, tmp)
     except BaseException:
         for p in (tmp, colors_tmp):
             if p is not None:

@@ -17,7 +17,7 @@ from typing import Any
 
 from sqlalchemy import select
 
-from kinegraph.blobs import BlobStore
+from kinegraph.blobs import BlobStorage
 from kinegraph.db.models import Capture
 
 log = logging.getLogger(__name__)
@@ -28,7 +28,7 @@ def chunk_folder(capture_id: str) -> str:
     return f"captures/{capture_id}"
 
 
-def remove_chunk_files(blobs: BlobStore, capture_id: str, keep: bool = False) -> bool:
+def remove_chunk_files(blobs: BlobStorage, capture_id: str, keep: bool = False) -> bool:
     """Remove the chunk files of a finished capture (unless ``keep``); True when removed."""
     if keep:
         return False
@@ -40,14 +40,11 @@ def remove_chunk_files(blobs: BlobStore, capture_id: str, keep: bool = False) ->
     return True
 
 
-def sweep_finished_chunks(session_factory: Any, blobs: BlobStore, keep: bool = False) -> int:
+def sweep_finished_chunks(session_factory: Any, blobs: BlobStorage, keep: bool = False) -> int:
     """Remove the chunk folders of finished captures left by a stop between commit and removal."""
     if keep:
         return 0
-    root = blobs.path("captures")
-    if not root.is_dir():
-        return 0
-    ids = [p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")]
+    ids = sorted(blobs.list_dirs("captures"))
     removed = 0
     with session_factory() as s:
         for i in range(0, len(ids), 500):

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from sqlalchemy.orm import Session
 
-from kinegraph.blobs import BlobStore
+from kinegraph.blobs import BlobStorage
 from kinegraph.db.models import GraphVersion, MotionRow, new_id
 from kinegraph.motion.types import Motion
 
@@ -45,7 +45,7 @@ def motion_key(motion_id: str) -> str:
     return f"motions/{motion_id}.npz"
 
 
-def store_motion(db: Session, blobs: BlobStore, motion: Motion, motion_id: str | None = None) -> MotionRow:
+def store_motion(db: Session, blobs: BlobStorage, motion: Motion, motion_id: str | None = None) -> MotionRow:
     """Validate ``motion``, write its blob atomically and add (not commit) its row."""
     from kinegraph.motion.io import save_npz
 
@@ -66,7 +66,7 @@ def store_motion(db: Session, blobs: BlobStore, motion: Motion, motion_id: str |
     return row
 
 
-def load_motion(blobs: BlobStore, row: MotionRow) -> Motion:
+def load_motion(blobs: BlobStorage, row: MotionRow) -> Motion:
     """The stored motion of ``row`` (named as the row is named now)."""
     from kinegraph.motion.io import load_npz
 
@@ -111,10 +111,11 @@ class StoredNpz:
     bounded pieces. Use as a context manager.
     """
 
-    def __init__(self, path: Any) -> None:
+    def __init__(self, source: Any) -> None:
+        """``source``: a seekable binary file (``BlobStorage.open``, closed with this) or a path."""
         import zipfile
 
-        self._f = open(path, "rb")
+        self._f = source if hasattr(source, "read") else open(source, "rb")
         self._zip = zipfile.ZipFile(self._f)
         self.members: dict[str, tuple[tuple[int, ...], np.dtype, int | None, Any]] = {}
         for info in self._zip.infolist():
@@ -179,7 +180,7 @@ def version_prefix(version_id: str) -> str:
     return f"versions/{version_id}"
 
 
-def read_graph_json(blobs: BlobStore, version: GraphVersion) -> bytes:
+def read_graph_json(blobs: BlobStorage, version: GraphVersion) -> bytes:
     return blobs.get(f"{version.blob_prefix}/graph.json")
 
 
@@ -193,7 +194,7 @@ def summary(graph: dict[str, Any], key: str) -> dict[str, Any] | None:
     return v if isinstance(v, dict) else None
 
 
-def sweep_orphan_versions(db: Session, blobs: BlobStore, max_age_s: float = 3600.0) -> int:
+def sweep_orphan_versions(db: Session, blobs: BlobStorage, max_age_s: float = 3600.0) -> int:
     """Delete version folders no version row refers to (a job killed between writing and committing).
 
     Only folders older than ``max_age_s`` are touched, so a job that is saving right now keeps its
@@ -203,13 +204,13 @@ def sweep_orphan_versions(db: Session, blobs: BlobStore, max_age_s: float = 3600
 
     from sqlalchemy import select
 
-    root = blobs.path("versions")
-    if not root.is_dir():
+    dirs = blobs.list_dirs("versions")
+    if not dirs:
         return 0
     known = set(db.scalars(select(GraphVersion.id)))
     now, removed = time.time(), 0
-    for d in root.iterdir():
-        if d.is_dir() and not d.name.startswith(".") and d.name not in known and now - d.stat().st_mtime > max_age_s:
-            blobs.delete(f"versions/{d.name}")
+    for name, mtime in dirs.items():
+        if name not in known and now - mtime > max_age_s:
+            blobs.delete(f"versions/{name}")
             removed += 1
     return removed

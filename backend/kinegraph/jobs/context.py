@@ -14,7 +14,8 @@ from datetime import timedelta
 from sqlalchemy import select, update
 from sqlalchemy.orm import Session, sessionmaker
 
-from kinegraph.blobs import BlobStore
+from kinegraph.blob_stores import open_blob_store
+from kinegraph.blobs import BlobStorage
 from kinegraph.db.models import Job, utcnow
 from kinegraph.db.session import make_engine, make_session_factory
 from kinegraph.jobs.status import JobCancelled, JobStatus, LeaseLost
@@ -32,13 +33,13 @@ class JobContext:
 
     settings: Settings
     session_factory: sessionmaker[Session]
-    blobs: BlobStore
+    blobs: BlobStorage
     worker: str = field(default_factory=worker_name)
 
     @classmethod
     def from_settings(cls, settings: Settings) -> "JobContext":
         engine = make_engine(settings.database_url)
-        return cls(settings, make_session_factory(engine), BlobStore(settings.blob_dir))
+        return cls(settings, make_session_factory(engine), open_blob_store(settings))
 
 
 def claim(ctx: JobContext, job_id: str) -> bool:

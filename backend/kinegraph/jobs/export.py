@@ -47,7 +47,8 @@ def export_animation(run: Any, job_id: str) -> str:
     if not isinstance(fmt, str) or not isinstance(filename, str) or "/" in filename or filename.startswith("."):
         raise JobFailed("an export job needs format and a plain filename in its payload")
     run.progress("loading", 0.0)
-    result = GraphResult.load(ctx.blobs.path(f"{version.blob_prefix}/result"))
+    with ctx.blobs.local_copy(f"{version.blob_prefix}/result") as d:  # a download for a bucket
+        result = GraphResult.load(d)
     # captured clouds only for the formats that show them (paper-4's are 860 MB in memory)
     wants_clouds = fmt == "ply" or (fmt in ("mp4", "gif", "webp") and (payload.get("options") or {}).get("draw") != "body")
     if wants_clouds and len(rows) == len(result.motions) and all(r is not None for r in rows):

@@ -197,8 +197,9 @@ def resplice_animation(run: JobRun, job_id: str) -> str:
             raise JobFailed.coded("job.version_gone")
         s.expunge(base)
     run.progress("loading", 0.0)
-    result = _with_clouds(GraphResult.load(run.ctx.blobs.path(f"{base.blob_prefix}/result")),
-                          [load_motion(run.ctx.blobs, r) for r in rows])
+    with run.ctx.blobs.local_copy(f"{base.blob_prefix}/result") as d:  # a download for a bucket
+        stored = GraphResult.load(d)
+    result = _with_clouds(stored, [load_motion(run.ctx.blobs, r) for r in rows])
     result = _with_names(result, [r.name for r in rows])
     edits = {k: job.payload[k] for k in ("loops", "transitions") if job.payload.get(k) is not None}
     run.progress("splicing", LOAD)

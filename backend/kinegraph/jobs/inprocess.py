@@ -42,7 +42,7 @@ _CTX: JobContext | None = None
 
 def settings_payload(settings: Settings) -> dict[str, Any]:
     """Settings as plain values for a child process (the admin secret is not passed on)."""
-    d = settings.model_dump(mode="json", exclude={"admin_token"})
+    d = settings.model_dump(mode="json", exclude={"admin_token", "metrics_token"})
     d["start_runner"] = False
     d["migrate_on_start"] = False
     return d
