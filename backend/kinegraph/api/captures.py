@@ -308,16 +308,26 @@ def finish(_: Uploader, c: CaptureDep, body: CaptureFinish, db: DbDep, blobs: Bl
     size = sum(have[i].size_bytes for i in range(body.last_seq + 1))
     if size > settings.capture_finish_inline_bytes:
         return _queue_finish(c, body.last_seq, db, runner)
-    return _finish_inline(c, body.last_seq, db, blobs, settings)
+    return _finish_inline(c, body.last_seq, db, blobs, settings, runner)
 
 
-def _finish_inline(c: Capture, last_seq: int, db: DbDep, blobs: BlobsDep, settings: SettingsDep) -> JSONResponse:
-    """Join a small capture's chunks within the request (200); 422 when they do not join."""
+def _finish_inline(c: Capture, last_seq: int, db: DbDep, blobs: BlobsDep, settings: SettingsDep,
+                   runner=None) -> JSONResponse:
+    """Join a small capture's chunks within the request (200); 422 when they do not join.
+
+    A take without a cloud (a skeleton-only source) gets the synthetic actor's body as an upload
+    does (``KINEGRAPH_SYNTHETIC_BODY_DEFAULT``): a ``render_body`` job named on the motion.
+    """
     header, refs, mid = capture_header(c), chunk_refs(c, last_seq), new_id()
     done = assemble_motion(blobs, refs, header, motion_key(mid), max_frames=settings.max_chunk_frames,
                            max_points=settings.max_chunk_points)
-    db.add(motion_row(mid, header, done))
+    row = motion_row(mid, header, done)
+    db.add(row)
     db.flush()
+    body_job = None
+    if settings.synthetic_body_default and not row.points and runner is not None:
+        row.synthetic_body = True
+        body_job = row.body_job_id = new_job(db, "render_body", None, {"motion_id": mid}).id
     res = db.execute(update(Capture).where(Capture.id == c.id, Capture.status == c.status,
                                            Capture.finish_job_id == c.finish_job_id)
                      .values(status="finished", motion_id=mid, finish_error=None))
@@ -327,6 +337,8 @@ def _finish_inline(c: Capture, last_seq: int, db: DbDep, blobs: BlobsDep, settin
         db.refresh(c)
         return _answer(c)
     db.commit()
+    if body_job:
+        runner.submit(body_job)
     remove_chunk_files(blobs, c.id, keep=settings.keep_capture_chunks)  # the motion holds every frame now
     db.refresh(c)
     return _finished(c)

@@ -118,3 +118,18 @@ def test_a_skeleton_the_actor_cannot_pose_fails_its_job_with_the_reason(body_cli
     assert job["status"] == "failed" and "20 Kinect v1 joints" in job["error"], job
     m = c.get(f"/api/v1/motions/{up['id']}", headers=auth()).json()
     assert (m["cloud"], m["points"]) == ("none", 0)
+
+
+def test_a_skeleton_only_capture_from_an_agent_gets_a_body_too(body_client):
+    from factories import chunk_bytes, open_capture, put_chunk
+
+    c = body_client
+    m = swing(30, name="kiosk take")
+    cap = open_capture(c)
+    assert put_chunk(c, cap["id"], 0, chunk_bytes(m, 0, 30)).status_code in (200, 201)
+    r = c.post(f"/api/v1/captures/{cap['id']}/finish", json={"last_seq": 0}, headers=auth())
+    assert r.status_code == 200, r.text
+    got = c.get(f"/api/v1/motions/{r.json()['motion_id']}", headers=auth()).json()
+    assert (got["cloud"], got["synthetic_body"]) == ("synthetic", True) and got["points"] > 0
+    job = c.get(f"/api/v1/jobs/{got['body_job_id']}", headers=auth()).json()
+    assert (job["kind"], job["status"]) == ("render_body", "succeeded")
