@@ -491,7 +491,7 @@ def _default() -> GraphParams:
             min_separation_s=0.5,
             playable_only=True,
             leave_after_loop_s=4.0,
-            land_before_loop_s=4.0,
+            land_before_loop_s=6.0,  # the lead-in of 9 in 10 takes: docs/method.md
             oneshot_land_share=0.5,
             oneshot_leave_share=0.9,
             select="latency",

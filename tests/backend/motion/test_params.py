@@ -102,7 +102,7 @@ def test_absurd_values_are_refused_before_a_build(override, words):
 def test_the_playback_search_and_bridges_are_one_setting_from_the_paper():
     d, p = preset("default"), preset("paper")
     assert d.transitions.playable_only and d.transitions.select == "latency" and d.bridges.enabled and d.align.enabled
-    assert (d.transitions.leave_after_loop_s, d.transitions.land_before_loop_s) == (4.0, 4.0)
+    assert (d.transitions.leave_after_loop_s, d.transitions.land_before_loop_s) == (4.0, 6.0)
     assert (d.bridges.latency_median_s, d.bridges.latency_worst_s, d.bridges.max_share) == (1.0, 4.0, 0.1)
     assert not p.transitions.playable_only and p.transitions.select == "cost" and not p.bridges.enabled and not p.align.enabled
     for bad in ("transitions.select=fastest", "bridges.blend_s=0", "bridges.max_share=2", "transitions.oneshot_land_share=1.5",
