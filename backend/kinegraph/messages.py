@@ -70,16 +70,16 @@ CODES: dict[str, str] = {
     "health.lands_after_loop": "transition {source} -> {target} lands at frame {to_frame}, after {target}'s loop end "
                                "{loop_end}: the player plays on and cuts back to the loop start",
     "health.bridge_join": "bridge {source} -> {target} (frame {from_frame} -> {to_frame}) was synthesized to connect "
-                          "the graph: cost {cost_per_joint} m per joint ({threshold_ratio} x the threshold), blended "
+                          "the graph: cost {cost_per_joint} m per joint, {threshold_ratio} x the threshold, blended "
                           "over {blend_s} s",
     "health.bridge_shortcut": "bridge {source} -> {target} (frame {from_frame} -> {to_frame}) was synthesized to "
-                              "shorten switch waits: cost {cost_per_joint} m per joint ({threshold_ratio} x the "
-                              "threshold), blended over {blend_s} s",
+                              "shorten switch waits: cost {cost_per_joint} m per joint, {threshold_ratio} x the "
+                              "threshold, blended over {blend_s} s",
     "health.no_loop": "{motion} has no loop: it plays through once, then the player heads back to a motion with a loop",
     "health.dead_end": "{motion} is a dead end: no other motion can be reached from it, so a viewer who reaches it "
                        "cannot switch away",
     "health.unreachable": "{motion} is unreachable: no other motion leads to it",
-    "health.no_way": "no way between these motion pairs (from, to): {pairs}",
+    "health.no_way": "no way from (motion, motion): {pairs}",
     "health.pairs_missing": "{missing} of {pairs} ordered motion pairs have no way between them",
 }
 

@@ -7,7 +7,7 @@ import { LANG } from './i18n.js';
 
 const list = ( v ) => ( Array.isArray( v ) ? v.join( ', ' ) : String( v ) );
 const pairs = ( v ) => ( Array.isArray( v ) ? v.map( ( p ) => ( Array.isArray( p ) ? `${ p[ 0 ] } → ${ p[ 1 ] }` : String( p ) ) ).join( ', ' ) : String( v ) );
-const ratio = ( r, en ) => ( r === null || r === undefined ? '' : en ? `, ${ r } × the threshold` : `、しきい値の ${ r } 倍` );
+const ratio = ( r, en ) => ( r === null || r === undefined ? '' : en ? `, ${ Number( r ).toFixed( 1 ) } x the threshold` : `、しきい値の ${ Number( r ).toFixed( 1 ) } 倍` );
 
 export const SERVER_MESSAGES = {
 	en: {
@@ -55,15 +55,16 @@ export const SERVER_MESSAGES = {
 		'body.changed': () => 'The motion changed while its body was rendered; nothing was stored.',
 		'body.missing_joints': ( p ) => `The synthetic actor needs all 20 Kinect v1 joints; “${ p.name }” lacks ${ list( p.missing ) }.`,
 		'body.no_skeleton': ( p ) => `“${ p.name }” has no frame with a skeleton to pose the synthetic actor.`,
-		'health.unusable_transition': ( p ) => `Transition ${ p.source } → ${ p.target } (frame ${ p.from_frame } → ${ p.to_frame }) can never be taken: no way into ${ p.source } passes frame ${ p.from_frame } before it.`,
-		'health.lands_after_loop': ( p ) => `Transition ${ p.source } → ${ p.target } lands at frame ${ p.to_frame }, after ${ p.target }’s loop end ${ p.loop_end }: the player plays on and cuts back to the loop start.`,
-		'health.bridge_join': ( p ) => `Bridge ${ p.source } → ${ p.target } (frame ${ p.from_frame } → ${ p.to_frame }) was made to connect the graph: ${ Number( p.cost_per_joint ).toFixed( 3 ) } m per joint${ ratio( p.threshold_ratio, true ) }, blended over ${ Number( p.blend_s ).toFixed( 2 ) } s.`,
-		'health.bridge_shortcut': ( p ) => `Bridge ${ p.source } → ${ p.target } (frame ${ p.from_frame } → ${ p.to_frame }) was made to shorten switch waits: ${ Number( p.cost_per_joint ).toFixed( 3 ) } m per joint${ ratio( p.threshold_ratio, true ) }, blended over ${ Number( p.blend_s ).toFixed( 2 ) } s.`,
-		'health.no_loop': ( p ) => `${ p.motion } has no loop: it plays through once, then the player heads back to a motion with a loop.`,
-		'health.dead_end': ( p ) => `${ p.motion } is a dead end: no other motion can be reached from it, so a viewer who reaches it cannot switch away.`,
-		'health.unreachable': ( p ) => `${ p.motion } is unreachable: no other motion leads to it.`,
-		'health.no_way': ( p ) => `No way from one motion to another: ${ pairs( p.pairs ) }.`,
-		'health.pairs_missing': ( p ) => `${ p.missing } of ${ p.pairs } ordered motion pairs have no way between them.`,
+		// health: the server's own English wording (scripts and the command line print the same sentences)
+		'health.unusable_transition': ( p ) => `transition ${ p.source } -> ${ p.target } (frame ${ p.from_frame } -> ${ p.to_frame }) can never be taken: no way into ${ p.source } passes frame ${ p.from_frame } before it`,
+		'health.lands_after_loop': ( p ) => `transition ${ p.source } -> ${ p.target } lands at frame ${ p.to_frame }, after ${ p.target }'s loop end ${ p.loop_end }: the player plays on and cuts back to the loop start`,
+		'health.bridge_join': ( p ) => `bridge ${ p.source } -> ${ p.target } (frame ${ p.from_frame } -> ${ p.to_frame }) was synthesized to connect the graph: cost ${ Number( p.cost_per_joint ).toFixed( 3 ) } m per joint${ ratio( p.threshold_ratio, true ) }, blended over ${ Number( p.blend_s ).toFixed( 2 ) } s`,
+		'health.bridge_shortcut': ( p ) => `bridge ${ p.source } -> ${ p.target } (frame ${ p.from_frame } -> ${ p.to_frame }) was synthesized to shorten switch waits: cost ${ Number( p.cost_per_joint ).toFixed( 3 ) } m per joint${ ratio( p.threshold_ratio, true ) }, blended over ${ Number( p.blend_s ).toFixed( 2 ) } s`,
+		'health.no_loop': ( p ) => `${ p.motion } has no loop: it plays through once, then the player heads back to a motion with a loop`,
+		'health.dead_end': ( p ) => `${ p.motion } is a dead end: no other motion can be reached from it, so a viewer who reaches it cannot switch away`,
+		'health.unreachable': ( p ) => `${ p.motion } is unreachable: no other motion leads to it`,
+		'health.no_way': ( p ) => `no way from ${ Array.isArray( p.pairs ) ? p.pairs.map( ( q ) => ( Array.isArray( q ) ? `${ q[ 0 ] } to ${ q[ 1 ] }` : String( q ) ) ).join( ', ' ) : p.pairs }`,
+		'health.pairs_missing': ( p ) => `${ p.missing } of ${ p.pairs } ordered motion pairs have no way between them`,
 	},
 	ja: {
 		not_found: ( p ) => `ID「${ p.id }」の${ { motion: 'モーション', animation: 'アニメーション', job: 'ジョブ', share: '公開リンク', token: 'トークン', capture: '収録', agent: 'エージェント' }[ p.what ] || p.what }は見つかりません。`,

@@ -91,3 +91,21 @@ test( 'an answer or a job is shown by its code, and by the server\'s English wit
 	assert.equal( jobErrorText( { status: 'failed', error: 'plain English' }, 'ja' ), 'plain English' );
 
 } );
+
+test( 'health messages in English read as the server\'s own warnings', () => {
+
+	// a real build (the paper preset on two synthetic motions leaves warnings), its health as graph.json has it
+	const py = spawnSync( join( REPO, '.venv/bin/python' ), [ '-c', [
+		'import json',
+		'from kinegraph.motion.synthetic import demo_motions',
+		'from kinegraph.motion.params import preset',
+		'from kinegraph.motion.pipeline import build_graph',
+		'print(json.dumps(build_graph(demo_motions()[:3], preset("paper")).to_json()["health"]))',
+	].join( '\n' ) ], { encoding: 'utf8' } );
+	assert.equal( py.status, 0, py.stderr );
+	const health = JSON.parse( py.stdout.trim().split( '\n' ).pop() );
+	assert.ok( health.warnings.length > 0 );
+	assert.deepEqual( health.messages.map( ( m ) => serverText( m, 'en' ) ), health.warnings );
+	for ( const m of health.messages ) assert.match( serverText( m, 'ja' ), JAPANESE );
+
+} );
