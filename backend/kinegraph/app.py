@@ -19,6 +19,7 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 
 from kinegraph.api import api_router
 from kinegraph.api.errors import install_error_handlers
+from kinegraph.api.health import install_health
 from kinegraph.api.limits import BodyLimitMiddleware
 from kinegraph.api.auth import ensure_admin
 from kinegraph.blob_stores import open_blob_store
@@ -78,20 +79,6 @@ def _safe_file(root: Path, rel: str) -> Path | None:
 
 
 def _mount_static(app: FastAPI, settings: Settings) -> None:
-    @app.get("/healthz", include_in_schema=False)
-    async def healthz():
-        """Liveness for load balancers and docker-compose: the database answers.
-
-        Answered on the event loop with a connection pool of its own (one query at a time, so it
-        never waits for a connection): it stays fast while every worker thread and pooled
-        connection serves uploads and downloads (issue 13, case 6).
-        """
-        from sqlalchemy import text
-
-        with app.state.health_engine.connect() as conn:
-            conn.execute(text("SELECT 1"))
-        return {"status": "ok"}
-
     @app.get("/v/{path:path}", include_in_schema=False)
     def viewer(path: str):
         """The tablet viewer: assets of viewer/, and viewer/index.html for /v/{token}."""
@@ -171,6 +158,9 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
     install_error_handlers(app)
     app.include_router(api_router)
     install_docs(app)  # /docs with Swagger UI served locally (no CDN)
+    # /healthz, /readyz; the readiness checks use a connection pool of their own (health_engine), so they
+    # answer while every pooled connection serves uploads and downloads (issue 13, case 6)
+    install_health(app)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["Authorization", "Content-Type", "X-Chunk-SHA256", "If-None-Match"],

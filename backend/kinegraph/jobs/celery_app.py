@@ -16,6 +16,7 @@ from celery.signals import worker_ready, worker_shutdown
 
 from kinegraph.jobs.context import JobContext
 from kinegraph.jobs.functions import run_job
+from kinegraph.jobs.heartbeat import QUEUE_KEY, redis_client, seen_workers, start_heartbeat
 from kinegraph.jobs.rows import recover_stale, stale_queued
 from kinegraph.jobs.status import JobStatus
 from kinegraph.settings import Settings, get_settings
@@ -30,7 +31,7 @@ def make_celery(settings: Settings) -> Celery:
     app.conf.update(
         task_acks_late=False,  # the job row, not the broker, decides whether a job runs again
         worker_prefetch_multiplier=1,
-        task_default_queue="kinegraph",
+        task_default_queue=QUEUE_KEY,
         broker_connection_retry_on_startup=True,
         worker_hijack_root_logger=False,
     )
@@ -89,6 +90,8 @@ def _reaper() -> None:
 def _on_ready(**_kw) -> None:
     _recover_and_resend()
     threading.Thread(target=_reaper, name="kinegraph-reaper", daemon=True).start()
+    s = context().settings
+    start_heartbeat(s.redis_url, context().worker, s.worker_seen_seconds, _stop)
 
 
 @worker_shutdown.connect
@@ -115,6 +118,24 @@ class CeleryRunner:
         except Exception as exc:  # noqa: BLE001 - the job row keeps the job; never log the broker URL
             log.warning("could not send job %s to the queue (%s); a worker will pick it up later",
                         job_id, type(exc).__name__)
+
+    def health(self) -> dict:
+        """The queue (Redis answers, messages waiting) and the workers seen within ``worker_seen_seconds``."""
+        within = self.ctx.settings.worker_seen_seconds
+        try:
+            r = redis_client(self.ctx.settings.redis_url)
+            try:
+                r.ping()
+                depth = int(r.llen(QUEUE_KEY))
+                workers = [w for w in seen_workers(r) if w["age_s"] <= within]
+            finally:
+                r.close()
+        except Exception as exc:  # noqa: BLE001 - reported, never the broker URL
+            state = {"ok": False, "error": type(exc).__name__}
+            return {"queue": {"kind": "celery", **state}, "workers": {"kind": "celery", **state}}
+        return {"queue": {"ok": True, "kind": "celery", "depth": depth},
+                "workers": {"ok": bool(workers), "kind": "celery", "within_s": within, "count": len(workers),
+                            "seen": [{"name": w["name"], "age_s": w["age_s"]} for w in workers]}}
 
     def stop(self) -> None:
         self.app.close()

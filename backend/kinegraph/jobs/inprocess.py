@@ -105,6 +105,9 @@ class InlineRunner:
         while run_job(self.ctx, job_id) == JobStatus.queued.value:
             continue
 
+    def health(self) -> dict:
+        return {"queue": {"ok": True, "kind": "inline", "depth": 0}, "workers": {"ok": True, "kind": "inline", "count": 1}}
+
     def stop(self) -> None:
         pass
 
@@ -121,6 +124,7 @@ class InProcessRunner:
         self._inflight: dict[str, Future] = {}
         self._pool: ProcessPoolExecutor | None = None
         self._thread: threading.Thread | None = None
+        self._last_pass = 0.0
 
     def start(self) -> None:
         recover_stale(self.ctx.session_factory, self.ctx.settings.job_max_attempts)
@@ -132,6 +136,15 @@ class InProcessRunner:
         mp = multiprocessing.get_context("spawn")  # no fork of a threaded server
         return ProcessPoolExecutor(self.ctx.settings.job_workers, mp_context=mp, initializer=_init_child,
                                    initargs=(settings_payload(self.ctx.settings), os.getpid()))
+
+    def health(self) -> dict:
+        """The dispatcher thread is alive and passed recently; the process pool is up."""
+        alive = self._thread is not None and self._thread.is_alive() and self._pool is not None
+        age = round(time.monotonic() - self._last_pass, 1) if self._last_pass else None
+        ok = alive and age is not None and age <= max(10.0, 10 * self.poll_seconds)
+        return {"queue": {"ok": alive, "kind": "inprocess", "depth": None},
+                "workers": {"ok": ok, "kind": "inprocess", "count": self.ctx.settings.job_workers,
+                            "running": len(self._inflight), "dispatcher_age_s": age}}
 
     def submit(self, job_id: str) -> None:
         """A job row was queued: wake the dispatcher (the row itself is the queue)."""
@@ -159,6 +172,7 @@ class InProcessRunner:
                     recover_stale(self.ctx.session_factory, self.ctx.settings.job_max_attempts)
                     last_recover = now
                 self._dispatch()
+                self._last_pass = time.monotonic()
             except Exception:
                 log.exception("job dispatcher pass failed; retrying")
             self._wake.wait(self.poll_seconds)
