@@ -17,11 +17,11 @@ KG = ("kinect_v1", "kindergator", "POSE-p565_06-Raise-your-arm-to-one-side-14691
 
 
 @pytest.fixture
-def body_client(tmp_path):
-    """A client on SQLite whose uploads want a synthetic body by default (as `kinegraph serve`), jobs inline."""
+def body_client(tmp_path, db_url):
+    """A client (SQLite and PostgreSQL) whose uploads want a synthetic body by default (as `kinegraph serve`), jobs inline."""
     from kinegraph.app import create_app
 
-    settings = make_settings(tmp_path, synthetic_body_default=True, synthetic_body_points=1500)
+    settings = make_settings(tmp_path, db_url, synthetic_body_default=True, synthetic_body_points=1500)
     with TestClient(create_app(settings, runner="inline")) as c:
         yield c
 
