@@ -88,7 +88,10 @@ def _reaper() -> None:
 
 @worker_ready.connect
 def _on_ready(**_kw) -> None:
-    _recover_and_resend()
+    try:
+        _recover_and_resend()
+    except Exception:  # e.g. the API has not finished migrating yet: the reaper tries again shortly
+        log.exception("re-queueing stale jobs at start failed; the reaper retries")
     threading.Thread(target=_reaper, name="kinegraph-reaper", daemon=True).start()
     s = context().settings
     start_heartbeat(s.redis_url, context().worker, s.worker_seen_seconds, _stop)
