@@ -45,6 +45,12 @@ CODES: dict[str, str] = {
     "share.no_version": "the animation has no built version",
     "share.revoked": "the share is revoked",
     "job.already_ended": "the job has already ended ({status})",
+    "heatmap.unknown_motion": "{name}={id!r} is not a motion of this graph; use one of {ids}",
+    "heatmap.no_skeletons": "this version has no stored skeletons; build the animation again",
+    "package.no_file": "no package file {name!r}",
+    "package.no_file_start": "no package file {name!r}; start from manifest.json",
+    "package.none": "this version has no viewer package (the encoder was not available when it was built); build the "
+                    "animation again",
     "agent.info_too_large": "info is larger than 8 KiB; send a short summary",
     "agent.start_needs_name": "a start command needs the take's name",
     "agent.no_command": "no command {id!r} for this agent",

@@ -59,12 +59,12 @@ def distance(_: Reader, version: VersionDep, blobs: BlobsDep,
     ids = [m["id"] for m in graph.get("motions", [])]
     for name, mid in (("a", a), ("b", b)):
         if mid not in ids:
-            raise ApiError(422, f"{name}={mid!r} is not a motion of this graph; use one of {ids}")
+            raise ApiError(422, code="heatmap.unknown_motion", params={"name": name, "id": mid, "ids": ids})
     ia, ib = ids.index(a), ids.index(b)
     try:
         stored = blobs.get(f"{version.blob_prefix}/result/skeletons.npz")
     except KeyError:
-        raise ApiError(404, "this version has no stored skeletons; build the animation again") from None
+        raise ApiError(404, code="heatmap.no_skeletons") from None
     with np.load(io.BytesIO(stored), allow_pickle=False) as z:
         A, va = z[f"joints_{ia}"], z[f"valid_{ia}"].astype(bool)
         B, vb = z[f"joints_{ib}"], z[f"valid_{ib}"].astype(bool)

@@ -125,21 +125,20 @@ def file_response(request: Request, data: bytes, etag: str, media_type: str, cac
 def package_file(request: Request, blobs: BlobStorage, version: GraphVersion, name: str, cache: str = REVALIDATE) -> Response:
     """One file of a version's viewer package."""
     if not _NAME.match(name) or name.startswith("."):
-        raise ApiError(404, f"no package file {name!r}")
+        raise ApiError(404, code="package.no_file", params={"name": name})
     if not version.has_package:
-        raise ApiError(404, "this version has no viewer package (the encoder was not available when it was built); "
-                            "build the animation again")
+        raise ApiError(404, code="package.none")
     settings = request.app.state.settings
     if name != "manifest.json" and settings.blob_presigned_redirects and blobs.kind != "folder":
         if name not in _package_names(blobs, version):
-            raise ApiError(404, f"no package file {name!r}; start from manifest.json")
+            raise ApiError(404, code="package.no_file_start", params={"name": name})
         r = redirect(blobs, settings, package_key(version, name), media_type=_media(name))
         if r is not None:
             return r
     try:
         data = _BODIES.get(blobs, package_key(version, name))
     except KeyError:
-        raise ApiError(404, f"no package file {name!r}; start from manifest.json") from None
+        raise ApiError(404, code="package.no_file_start", params={"name": name}) from None
     return file_response(request, data, _etag(version, name, data), _media(name), cache)
 
 
