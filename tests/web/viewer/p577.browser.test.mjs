@@ -111,7 +111,7 @@ test( 'p577: every button is enabled, and each tap arrives after exactly the ann
 		const page = await context.newPage();
 		const errors = [];
 		page.on( 'pageerror', ( e ) => errors.push( e.message ) );
-		await page.goto( share.url );
+		await page.goto( share.url + '?attract=0' ); // the visitor taps; no attract tour however long the build and loading take
 		// the whole package is in and the figure plays
 		await page.waitForFunction( () => {
 
