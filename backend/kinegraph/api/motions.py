@@ -134,8 +134,13 @@ def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str |
     return rows
 
 
+#: Largest list offset accepted: far beyond any library, and inside the databases' 64-bit integers
+#: (SQLite raises OverflowError on larger values: a 500 instead of a 422).
+MAX_OFFSET = 10**12
+
+
 @router.get("", response_model=MotionList)
-def list_motions(_: Reader, db: DbDep, offset: int = Query(0, ge=0), limit: int = Query(100, ge=1, le=1000)) -> MotionList:
+def list_motions(_: Reader, db: DbDep, offset: int = Query(0, ge=0, le=MAX_OFFSET), limit: int = Query(100, ge=1, le=1000)) -> MotionList:
     """List motions, newest first."""
     rows = db.scalars(select(MotionRow).order_by(MotionRow.created_at.desc()).offset(offset).limit(limit)).all()
     total = db.scalar(select(func.count()).select_from(MotionRow))

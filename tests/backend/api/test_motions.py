@@ -109,3 +109,12 @@ def test_downloaded_frames_upload_again_as_the_same_motion(client):
     part = client.get(f"/api/v1/motions/{row['id']}/frames?start=10&stop=30&points=false", headers=auth())
     (clip,) = client.post("/api/v1/motions", files={"file": ("clip.npz", part.content)}, headers=auth()).json()
     assert clip["frames"] == 20 and clip["points"] == 0 and clip["fps"] == row["fps"]
+
+
+def test_list_offset_beyond_the_database_integers_is_422(client):
+    """Found by the schema fuzz test: an offset past 2**63 overflowed SQLite (a 500)."""
+    ok = client.get("/api/v1/motions?offset=1000000000000", headers=auth())
+    assert ok.status_code == 200 and ok.json()["items"] == []
+    r = client.get(f"/api/v1/motions?offset={2**63}", headers=auth())
+    assert r.status_code == 422, r.text
+    assert "offset" in r.text
