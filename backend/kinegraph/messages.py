@@ -55,6 +55,18 @@ CODES: dict[str, str] = {
     "agent.start_needs_name": "a start command needs the take's name",
     "agent.no_command": "no command {id!r} for this agent",
     "agent.not_its_capture": "capture_id {id!r} is not a capture this agent opened",
+    "export.format": "unsupported export format {format!r}; choose one of {formats}",
+    "export.motion_and_route": "give either motion or route, not both",
+    "export.unknown_motion": "unknown motion id {id!r}; the graph has {ids}",
+    "export.empty_route": "the route is empty; give motion ids, e.g. [\"m1\", \"m2\"]",
+    "export.unknown_route_motions": "unknown motion id(s) {unknown} in the route; the graph has {ids}",
+    "export.unreachable": "motion {target!r} cannot be reached from {source!r} in this graph (see its health); "
+                          "leave it out of the route or change the graph",
+    "export.video_options": "width, height and fps are options of the video formats (mp4, gif, webp)",
+    "export.not_found": "no export with id {id!r} of this animation",
+    "export.running": "the export is still {status} ({stage}, {percent} %); download it when its status is succeeded",
+    "export.ended": "the export ended {status}: {error}; start it again",
+    "export.no_file": "no file {name!r} in this export; it has {files}",
     # ------------------------------------------------------------ job errors
     "job.failed": "{detail}",
     "job.internal": "internal error {kind}: {detail}",

@@ -85,26 +85,25 @@ def _check(graph: dict[str, Any], body: ExportCreate) -> None:
     from kinegraph.export import FORMATS
 
     if body.format not in FORMATS:
-        raise ApiError(422, f"unsupported export format {body.format!r}; choose one of {', '.join(FORMATS)}")
+        raise ApiError(422, code="export.format", params={"format": body.format, "formats": list(FORMATS)})
     ids = [m["id"] for m in graph.get("motions", [])]
     if body.motion is not None and body.route is not None:
-        raise ApiError(422, "give either motion or route, not both")
+        raise ApiError(422, code="export.motion_and_route")
     if body.motion is not None and body.motion not in ids:
-        raise ApiError(422, f"unknown motion id {body.motion!r}; the graph has {ids}")
+        raise ApiError(422, code="export.unknown_motion", params={"id": body.motion, "ids": ids})
     if body.route is not None:
         route = [r.strip() for r in body.route]
         if not route or any(not r for r in route):
-            raise ApiError(422, "the route is empty; give motion ids, e.g. [\"m1\", \"m2\"]")
+            raise ApiError(422, code="export.empty_route")
         unknown = [r for r in route if r not in ids]
         if unknown:
-            raise ApiError(422, f"unknown motion id(s) {unknown} in the route; the graph has {ids}")
+            raise ApiError(422, code="export.unknown_route_motions", params={"unknown": unknown, "ids": ids})
         reach = (graph.get("health") or {}).get("reach") or {}
         for a, b in zip(route, route[1:]):
             if a != b and reach and b not in reach.get(a, []):
-                raise ApiError(422, f"motion {b!r} cannot be reached from {a!r} in this graph (see its health); "
-                                    "leave it out of the route or change the graph")
+                raise ApiError(422, code="export.unreachable", params={"source": a, "target": b})
     if body.format not in VIDEO and (body.width or body.height or body.fps):
-        raise ApiError(422, "width, height and fps are options of the video formats (mp4, gif, webp)")
+        raise ApiError(422, code="export.video_options")
 
 
 def _filename(anim_name: str, body: ExportCreate) -> str:
@@ -142,7 +141,7 @@ def list_exports(_: Reader, anim: AnimationDep, db: DbDep, limit: int = Query(50
 def get_export(anim: AnimationDep, export_id: str, db: DbDep) -> Job:
     job = db.get(Job, export_id)
     if job is None or job.kind != "export" or job.animation_id != anim.id:
-        raise ApiError(404, f"no export with id {export_id!r} of this animation")
+        raise ApiError(404, code="export.not_found", params={"id": export_id})
     return job
 
 
@@ -164,15 +163,15 @@ def download(_: Reader, job: ExportDep, db: DbDep, blobs: BlobsDep, settings: Se
 
     if job.status != JobStatus.succeeded.value:
         if job.status in (JobStatus.queued.value, JobStatus.running.value):
-            raise ApiError(409, f"the export is still {job.status} ({job.stage or 'waiting'}, {100 * job.fraction:.0f} %); "
-                                "download it when its status is succeeded")
-        raise ApiError(409, f"the export ended {job.status}: {job.error or 'no file'}; start it again")
+            raise ApiError(409, code="export.running", params={"status": job.status, "stage": job.stage or "waiting",
+                                                                "percent": round(100 * job.fraction)})
+        raise ApiError(409, code="export.ended", params={"status": job.status, "error": job.error or "no file"})
     p = job.payload or {}
     version = db.get(GraphVersion, p.get("version_id") or "")
     files = list(((p.get("result") or {}).get("files")) or [])
     name = file if file is not None else p.get("filename")
     if version is None or not name or not _FILE.match(name) or name not in files:
-        raise ApiError(404, f"no file {name!r} in this export; it has {files}")
+        raise ApiError(404, code="export.no_file", params={"name": name, "files": files})
     return blob_files.download(blobs, settings, f"{export_prefix(version, job.id)}/{name}", filename=name,
                                media_type=MEDIA.get(name.rsplit(".", 1)[-1], "application/octet-stream"),
                                missing="the files of this export are gone (its version was deleted); export again")
