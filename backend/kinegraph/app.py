@@ -20,6 +20,7 @@ from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from kinegraph.api import api_router
 from kinegraph.api.errors import install_error_handlers
 from kinegraph.api.health import install_health
+from kinegraph.api.observe import install_observe
 from kinegraph.api.limits import BodyLimitMiddleware
 from kinegraph.api.auth import ensure_admin
 from kinegraph.blob_stores import open_blob_store
@@ -161,6 +162,7 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
     # /healthz, /readyz; the readiness checks use a connection pool of their own (health_engine), so they
     # answer while every pooled connection serves uploads and downloads (issue 13, case 6)
     install_health(app)
+    install_observe(app, settings)  # request ids, metrics, /metrics; JSON request logs
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["*"],
                            allow_headers=["Authorization", "Content-Type", "X-Chunk-SHA256", "If-None-Match"],

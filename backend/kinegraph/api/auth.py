@@ -27,6 +27,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from kinegraph import logs
 from kinegraph.api.deps import ApiError, DbDep
 from kinegraph.db.models import ApiToken, aware, utcnow
 from kinegraph.settings import Settings
@@ -124,6 +125,7 @@ def current_principal(request: Request, db: DbDep,
     if row.last_used_at is None or now - aware(row.last_used_at) > timedelta(minutes=1):
         row.last_used_at = now
         db.commit()
+    logs.annotate(token=row.name, token_kind=row.kind)  # the name, never the token, in every log line of the request
     return Principal(row.id, row.name, row.kind, SCOPES[row.kind])
 
 

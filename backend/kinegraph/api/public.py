@@ -10,6 +10,7 @@ from fastapi.responses import Response
 from sqlalchemy import select
 
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep
+from kinegraph.api.observe import track_viewer
 from kinegraph.api.packages import graph_file, package_file
 from kinegraph.db.models import Animation, GraphVersion, Share
 from kinegraph.db.schemas import PublicAnimation, PublicMotion
@@ -18,7 +19,7 @@ from kinegraph.db.store import read_graph_json
 router = APIRouter(prefix="/public", tags=["public"])
 
 
-def get_shared_version(token: str, db: DbDep) -> tuple[Share, GraphVersion]:
+def get_shared_version(token: str, db: DbDep, request: Request) -> tuple[Share, GraphVersion]:
     share = db.scalar(select(Share).where(Share.token == token)) if 8 <= len(token) <= 64 else None
     if share is None:
         raise ApiError(404, "unknown share link; ask its author for a new one")
@@ -27,6 +28,7 @@ def get_shared_version(token: str, db: DbDep) -> tuple[Share, GraphVersion]:
     version = db.get(GraphVersion, share.version_id)
     if version is None:
         raise ApiError(410, "the published animation was deleted")
+    track_viewer(request, share.id)
     return share, version
 
 

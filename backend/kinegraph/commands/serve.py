@@ -140,9 +140,11 @@ def print_links(settings, token: str | None) -> None:
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from kinegraph import logs
     from kinegraph.app import create_app, prepare
 
     settings = make_settings(args)
+    logs.configure(settings.log_format)
     new_admin = prepare(settings)
     if new_admin:
         print(f"kinegraph: created the admin token (shown only now, stored hashed):\n  {new_admin}\n",
@@ -156,6 +158,10 @@ def run(args: argparse.Namespace) -> int:
     # keep-alive: longer than clients' own idle timeouts (Node's fetch 4 s, httpx 5 s), so a client
     # never reuses a connection the server is closing at that moment ("fetch failed: other side
     # closed"); uvicorn's default is 5 s
+    # JSON logs: uvicorn logs through the root logger, and the app's own request line (with the request id
+    # and the route template, never a share token) replaces uvicorn's access line
+    json_logs = settings.log_format == "json"
+    extra = {"log_config": None, "access_log": False} if json_logs else {}
     uvicorn.run(app, host=settings.host, port=settings.port, log_level="info", proxy_headers=False,
-                timeout_keep_alive=settings.keep_alive_seconds)
+                timeout_keep_alive=settings.keep_alive_seconds, **extra)
     return 0

@@ -1,7 +1,8 @@
 """``kinegraph worker``: a Celery worker running build jobs from the Redis queue.
 
 Use with ``KINEGRAPH_JOB_RUNNER=celery`` on the API and the same ``KINEGRAPH_DATABASE_URL``,
-``KINEGRAPH_REDIS_URL`` and blob folder (``KINEGRAPH_BLOB_DIR``) everywhere.
+``KINEGRAPH_REDIS_URL`` and blob store everywhere: a bucket (``KINEGRAPH_BLOB_URL=s3://...``) on
+several hosts, or one blob folder (``KINEGRAPH_BLOB_DIR``) the workers share on one machine.
 """
 
 from __future__ import annotations
@@ -19,9 +20,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from kinegraph import logs
     from kinegraph.db.session import migrate
     from kinegraph.jobs.celery_app import celery, context
 
+    logs.configure(context().settings.log_format)  # JSON lines with the job id, as on the API
     migrate(context().settings.database_url)
     celery.worker_main(["worker", "-Q", "kinegraph", f"--concurrency={args.concurrency}", f"--pool={args.pool}",
                         f"--loglevel={args.loglevel}", "--without-gossip", "--without-mingle", "--without-heartbeat"])

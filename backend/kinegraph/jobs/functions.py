@@ -244,8 +244,23 @@ def run_job(ctx: JobContext, job_id: str) -> str:
     """Claim job ``job_id`` and run it to an end state; returns the final status.
 
     Used by both runners and by tests (inline). A job another worker holds, or one that has
-    ended, is left alone (``"skipped"``).
+    ended, is left alone (``"skipped"``). Every log line of the job carries its id and worker.
     """
+    import logging
+    import time
+
+    from kinegraph import logs
+
+    with logs.bound(job_id=job_id, worker=ctx.worker):
+        t0 = time.monotonic()
+        status = _run_job(ctx, job_id)
+        if status != "skipped":
+            logging.getLogger("kinegraph.jobs").info(
+                "job ended %s", status, extra={"fields": {"status": status, "seconds": round(time.monotonic() - t0, 3)}})
+        return status
+
+
+def _run_job(ctx: JobContext, job_id: str) -> str:
     if not claim(ctx, job_id):
         return "skipped"
     with ctx.session_factory() as s:

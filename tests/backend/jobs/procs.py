@@ -26,7 +26,10 @@ def env_for(tmp: Path, **extra: str) -> dict[str, str]:
 
     env = {**os.environ, "KINEGRAPH_DATA_DIR": str(tmp), "KINEGRAPH_ADMIN_TOKEN": ADMIN,
            "KINEGRAPH_PUBLIC_BASE_URL": "http://127.0.0.1:1", "KINEGRAPH_VIEWER_DIR": str(tmp / "viewer"),
-           "KINEGRAPH_FRONTEND_DIR": str(tmp / "frontend")}
+           "KINEGRAPH_FRONTEND_DIR": str(tmp / "frontend"),
+           # as make_settings: no synthetic-body job per skeleton-only upload unless a test asks (one render_body
+           # job of a 9,000-frame upload would hold the single in-process worker for minutes)
+           "KINEGRAPH_SYNTHETIC_BODY_DEFAULT": "false"}
     env.update(extra)
     return env
 

@@ -124,6 +124,13 @@ def test_capture_build_edit_publish_and_a_killed_worker_with_no_shared_disk(topo
         assert viewer.get(f"/api/v1/public/{token}/package/{block['file']}",
                           headers={"If-None-Match": r.headers["etag"]}).status_code == 304
 
+    # metrics of the whole topology (jobs of every worker come from the job table)
+    m = c.get("/metrics", headers={"Authorization": f"Bearer {METRICS}"})
+    assert m.status_code == 200, m.text
+    assert 'kinegraph_jobs{kind="build",status="succeeded"} 1.0' in m.text and "kinegraph_workers_seen 2.0" in m.text
+    assert 'kinegraph_job_duration_seconds_count{kind="finish_capture",status="succeeded"} 1.0' in m.text
+    assert "kinegraph_queue_depth " in m.text and token not in m.text
+
     # a long build; the worker running it is killed and never comes back: the other one finishes it
     from kinegraph.motion.synthetic import synthetic_motion
 
@@ -154,6 +161,17 @@ def test_capture_build_edit_publish_and_a_killed_worker_with_no_shared_disk(topo
     for a in (anim, anim2):
         assert c.delete(f"/api/v1/animations/{a}").status_code == 204
     assert bucket_keys(t["endpoint"], t["bucket"], "site/versions/") == []
+    # JSON logs: the API's request lines carry request ids, the workers' lines the job id
+    import json
+
+    def lines(proc):
+        return [json.loads(x) for x in proc.text().splitlines() if x.startswith("{")]
+    api_lines = lines(t["api"])
+    assert any(d.get("msg") == "request" and d.get("request_id") and d.get("route") == "/api/v1/animations/{animation_id}/build"
+               and d.get("token") for d in api_lines)
+    ended = [d for d in lines(t["workers"][survivor]) if d.get("job_id") == job2["id"] and d["msg"].startswith("job ended")]
+    assert ended and ended[-1]["status"] == "succeeded"
+    assert ADMIN not in t["api"].text() and token not in t["api"].text()
     # the last worker stops: not ready, and it says the workers are missing
     t["workers"][survivor].stop()
     r = _until(lambda: (r := c.get("/readyz")).status_code == 503 and r, "not ready without workers")
