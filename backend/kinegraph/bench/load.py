@@ -4,23 +4,32 @@ Starts a real ``kinegraph serve`` (SQLite, in-process runner) in a temporary fol
 animation (full: ``--demo``, the synthetic demo with clouds; quick: the skeleton-only demo),
 measures one viewer alone first (the reference of this run), then ``viewers`` viewers at once
 while an agent-like client uploads capture chunks with clouds. Figures: errors, package request
-latency p50/p95 alone and under load, requests per second, capture chunk p95 and MB/s.
+latency p50/p95 alone and under load, requests per second, capture chunk p95 and MB/s. ``run``
+does it twice, on the blob folder and on a bucket (``s3_store``: moto's S3 server on loopback, or
+the S3-compatible server of ``KINEGRAPH_BENCH_S3_ENDPOINT``), and prints them side by side.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import hashlib
 import io
+import os
+import signal
+import subprocess
+import sys
 import tempfile
 import time
+import uuid
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from kinegraph.bench.served import free_port, start_server, stop_server
 
-DESCRIPTION = "50 concurrent viewers fetching a package while a capture uploads (loopback)"
+DESCRIPTION = "50 concurrent viewers fetching a package while a capture uploads (loopback), folder store beside a bucket"
 ADMIN = "load-bench-admin-token-0123456789"
 
 
@@ -155,12 +164,64 @@ async def _run(base: str, token: str, viewers: int, seconds: float, chunks: list
     }
 
 
-def measure(viewers: int = 50, seconds: float = 10.0, demo: bool = True, chunks: int = 10) -> dict:
-    """Run the load on loopback and return its figures (the server is always stopped)."""
-    with tempfile.TemporaryDirectory(prefix="kinegraph-load-") as tmp:
+@contextlib.contextmanager
+def s3_store(tmp: Path) -> Iterator[dict[str, str]]:
+    """Settings (environment) of a fresh bucket for the server: on the S3-compatible server named by
+    ``KINEGRAPH_BENCH_S3_ENDPOINT`` (e.g. MinIO, credentials from the usual ``AWS_*`` variables), or
+    else on moto's S3 server started here on loopback (``moto[server]``, requirements-dev.txt).
+    The bucket is emptied and removed afterwards."""
+    import boto3
+    import httpx
+    from botocore.config import Config
+
+    endpoint, moto, env = os.environ.get("KINEGRAPH_BENCH_S3_ENDPOINT", ""), None, {}
+    if not endpoint:
+        port = free_port()
+        env = {"AWS_ACCESS_KEY_ID": "bench", "AWS_SECRET_ACCESS_KEY": "bench-secret", "AWS_DEFAULT_REGION": "us-east-1"}
+        log = open(tmp / "moto.log", "wb")
+        moto = subprocess.Popen([str(Path(sys.executable).with_name("moto_server")), "-H", "127.0.0.1", "-p", str(port)],
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True, env={**os.environ, **env})
+        endpoint = f"http://127.0.0.1:{port}"
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                httpx.get(endpoint, timeout=2)
+                break
+            except httpx.HTTPError:
+                if moto.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError("moto_server did not start; install requirements-dev.txt or set "
+                                       "KINEGRAPH_BENCH_S3_ENDPOINT") from None
+                time.sleep(0.1)
+    session = boto3.session.Session(**({"aws_access_key_id": env["AWS_ACCESS_KEY_ID"],
+                                        "aws_secret_access_key": env["AWS_SECRET_ACCESS_KEY"],
+                                        "region_name": env["AWS_DEFAULT_REGION"]} if env else {}))
+    c = session.client("s3", endpoint_url=endpoint, config=Config(s3={"addressing_style": "path"}))
+    bucket = f"kinegraph-bench-{uuid.uuid4().hex[:12]}"
+    c.create_bucket(Bucket=bucket)
+    try:
+        yield {**env, "KINEGRAPH_BLOB_URL": f"s3://{bucket}/bench", "KINEGRAPH_S3_ENDPOINT_URL": endpoint}
+    finally:
+        try:
+            for page in c.get_paginator("list_objects_v2").paginate(Bucket=bucket):
+                keys = [{"Key": o["Key"]} for o in page.get("Contents", [])]
+                if keys:
+                    c.delete_objects(Bucket=bucket, Delete={"Objects": keys, "Quiet": True})
+            c.delete_bucket(Bucket=bucket)
+        finally:
+            if moto is not None:
+                os.killpg(moto.pid, signal.SIGKILL)
+                moto.wait(timeout=10)
+
+
+def measure(viewers: int = 50, seconds: float = 10.0, demo: bool = True, chunks: int = 10, store: str = "folder") -> dict:
+    """Run the load on loopback and return its figures (the server is always stopped).
+
+    ``store``: ``folder`` (the embedded default) or ``s3`` (a bucket, ``s3_store``)."""
+    with tempfile.TemporaryDirectory(prefix="kinegraph-load-") as tmp, contextlib.ExitStack() as stack:
+        env = stack.enter_context(s3_store(Path(tmp))) if store == "s3" else {}
         port = free_port()
         base = f"http://127.0.0.1:{port}"
-        proc = start_server(Path(tmp), port, ADMIN, demo=demo)
+        proc = start_server(Path(tmp), port, ADMIN, demo=demo, env=env)
         try:
             token = _share_token(base) if demo else _publish_quick(base)
             data = _chunks(chunks, 30, 5000)
@@ -169,6 +230,18 @@ def measure(viewers: int = 50, seconds: float = 10.0, demo: bool = True, chunks:
             stop_server(proc)
 
 
+#: the figures printed for each store, side by side
+SIDE_BY_SIDE = ("errors", "p50_ms_alone", "p95_ms_alone", "p50_ms", "p95_ms", "req_per_s", "chunk_p95_ms", "upload_MB_per_s")
+
+
 def run(quick: bool) -> dict:
-    """``kinegraph bench load``: quick = skeleton-only demo, 3 s; full = demo with clouds, 10 s."""
-    return measure(viewers=50, seconds=3.0 if quick else 10.0, demo=not quick, chunks=4 if quick else 10)
+    """``kinegraph bench load``: the same load on the folder store and on a bucket, side by side.
+
+    quick = skeleton-only demo, 3 s; full = demo with clouds, 10 s. 50 viewers each."""
+    kw = dict(viewers=50, seconds=3.0 if quick else 10.0, demo=not quick, chunks=4 if quick else 10)
+    folder, s3 = measure(**kw, store="folder"), measure(**kw, store="s3")
+    out: dict = {"viewers": kw["viewers"]}
+    for k in SIDE_BY_SIDE:
+        out[f"{k}_folder"], out[f"{k}_s3"] = folder[k], s3[k]
+    out["first_errors"] = folder["first_errors"] if folder["first_errors"] != "-" else s3["first_errors"]
+    return out
