@@ -239,6 +239,10 @@ class S3BlobStore(BlobStorage):
 
     def put(self, key: str, data: bytes) -> str:
         digest = hashlib.sha256(data)
+        if len(data) > self.transfer.multipart_threshold:  # large: in parts, each with its checksum
+            self.client.upload_fileobj(io.BytesIO(data), self.bucket, self._k(key), ExtraArgs=self._extra(digest.hexdigest()),
+                                       Config=self.transfer)
+            return key
         self.client.put_object(Bucket=self.bucket, Key=self._k(key), Body=data,
                                ChecksumSHA256=base64.b64encode(digest.digest()).decode(),
                                Metadata={"sha256": digest.hexdigest()})

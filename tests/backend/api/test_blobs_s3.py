@@ -114,6 +114,9 @@ def test_s3_large_objects_go_up_in_parts_with_their_checksum_and_come_back_verif
     assert head["ContentLength"] == len(data) and head["Metadata"]["sha256"] == hashlib.sha256(data).hexdigest()
     assert head["ETag"].strip('"').endswith("-3")  # three parts of 5 MiB
     assert store.get("motions/big.npz") == data
+    store.put("motions/big-bytes.npz", data[:6 * 1024 * 1024])  # bytes in memory above the threshold: parts too
+    head2 = c.head_object(Bucket=bucket, Key="kg/test/motions/big-bytes.npz")
+    assert head2["ETag"].strip('"').endswith("-2") and store.get("motions/big-bytes.npz") == data[:6 * 1024 * 1024]
     with store.local_copy("motions/big.npz") as p:
         assert p.read_bytes() == data
     with store.open("motions/big.npz") as f:
