@@ -84,7 +84,11 @@ def _init_child(payload: dict[str, Any], parent_pid: int | None = None) -> None:
     global _CTX
     if parent_pid is not None:
         die_with_parent(parent_pid)
-    _CTX = JobContext.from_settings(Settings(**payload))
+    settings = Settings(**payload)
+    from kinegraph import logs
+
+    logs.configure(settings.log_format)  # JSON logs: the job lines of the pool's processes too
+    _CTX = JobContext.from_settings(settings)
 
 
 def _run_in_child(job_id: str) -> str:
