@@ -77,12 +77,17 @@ def test_capture_build_edit_publish_download_and_delete_on_a_bucket(on_s3, endpo
     direct = httpx.get(red.headers["location"])
     assert direct.status_code == 200 and len(direct.content) > 0
     assert c.get(f"/api/v1/public/{share['token']}/package/nope.bin", follow_redirects=False).status_code == 404
-    # an export written by its job into the bucket, downloaded through the API
-    settings.blob_presigned_redirects = False
+    # an export written by its job into the bucket: a presigned redirect, or streamed through the API
     e = c.post(f"/api/v1/animations/{anim['id']}/exports", json={"format": "bvh", "motion": "m1"}, headers=auth()).json()
     e = c.get(f"/api/v1/animations/{anim['id']}/exports/{e['id']}", headers=auth()).json()
+    red = c.get(e["download"], headers=auth(), follow_redirects=False)
+    assert red.status_code == 307
+    direct = httpx.get(red.headers["location"])
+    assert direct.content.startswith(b"HIERARCHY") and direct.headers["content-disposition"].startswith("attachment")
+    settings.blob_presigned_redirects = False
     d = c.get(e["download"], headers=auth())
-    assert d.status_code == 200 and d.content.startswith(b"HIERARCHY")
+    assert d.status_code == 200 and d.content == direct.content and d.headers["content-length"] == str(len(d.content))
+    assert c.get(e["download"] + "?file=nope.bvh", headers=auth()).status_code == 404
     assert not (settings.blob_dir).exists() or not any(settings.blob_dir.rglob("*"))  # nothing on local disk
     keys = bucket_keys(endpoint, bucket)
     assert any(k.startswith("site/versions/") for k in keys) and all(k.startswith("site/") for k in keys)
