@@ -8,6 +8,7 @@ viewer at ``/v/{token}`` (``viewer/index.html``; assets under ``/v/``), the edit
 
 from __future__ import annotations
 
+import logging
 import sys
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -135,11 +136,16 @@ def create_app(settings: Settings | None = None, runner: str | None = None) -> F
         app.state.health_engine = make_engine(settings.database_url)
         app.state.session_factory = make_session_factory(engine)
         app.state.blobs = open_blob_store(settings)
-        app.state.blobs.sweep_temp(["versions", "motions", "captures"])
-        with app.state.session_factory() as db:
-            sweep_orphan_versions(db, app.state.blobs)
-        # chunk files of captures finished just before a stop (removed after the commit)
-        sweep_finished_chunks(app.state.session_factory, app.state.blobs, keep=settings.keep_capture_chunks)
+        reachable = app.state.blobs.check()
+        if reachable["ok"]:
+            app.state.blobs.sweep_temp(["versions", "motions", "captures"])
+            with app.state.session_factory() as db:
+                sweep_orphan_versions(db, app.state.blobs)
+            # chunk files of captures finished just before a stop (removed after the commit)
+            sweep_finished_chunks(app.state.session_factory, app.state.blobs, keep=settings.keep_capture_chunks)
+        else:  # serve anyway: /readyz says what is wrong, and the next start sweeps
+            logging.getLogger("kinegraph").warning("the blob store does not answer (%s); start-up sweeps skipped",
+                                                   reachable.get("error", "?"))
         ctx = JobContext(settings, app.state.session_factory, app.state.blobs)
         app.state.runner = make_runner(ctx, runner or settings.job_runner)
         if settings.start_runner or runner == "inline":

@@ -98,10 +98,12 @@ class S3BlobStore(BlobStorage):
     kind = "s3"
 
     def __init__(self, client: Any, bucket: str, prefix: str = "", *, scratch: str | os.PathLike,
-                 multipart_bytes: int = 16 * 1024 * 1024) -> None:
+                 multipart_bytes: int = 16 * 1024 * 1024, check_client: Any = None) -> None:
         from boto3.s3.transfer import TransferConfig
 
         self.client, self.bucket, self.prefix = client, bucket, prefix.strip("/")
+        #: readiness probes: short timeouts, no retries, so /readyz answers within seconds when the store is away
+        self.check_client = check_client or client
         self.scratch = Path(scratch).resolve()
         self.scratch.mkdir(parents=True, exist_ok=True)
         self.transfer = TransferConfig(multipart_threshold=multipart_bytes, multipart_chunksize=multipart_bytes,
@@ -118,9 +120,13 @@ class S3BlobStore(BlobStorage):
             style = "path"  # MinIO, Ceph and local servers are reached by address, not by bucket host name
         cfg = Config(s3={"addressing_style": style}, retries={"max_attempts": 5, "mode": "standard"},
                      max_pool_connections=32, connect_timeout=5, read_timeout=60)
-        client = boto3.session.Session().client("s3", endpoint_url=settings.s3_endpoint_url or None,
-                                                region_name=settings.s3_region or None, config=cfg)
-        return cls(client, bucket, prefix, scratch=settings.scratch_dir, multipart_bytes=settings.s3_multipart_bytes)
+        session = boto3.session.Session()
+        kw = {"endpoint_url": settings.s3_endpoint_url or None, "region_name": settings.s3_region or None}
+        client = session.client("s3", config=cfg, **kw)
+        probe = session.client("s3", config=cfg.merge(Config(retries={"max_attempts": 1, "mode": "standard"},
+                                                             connect_timeout=2, read_timeout=3)), **kw)
+        return cls(client, bucket, prefix, scratch=settings.scratch_dir, multipart_bytes=settings.s3_multipart_bytes,
+                   check_client=probe)
 
     # ------------------------------------------------------------------ keys
     def _k(self, key: str) -> str:
@@ -339,12 +345,13 @@ class S3BlobStore(BlobStorage):
     def check(self) -> dict[str, Any]:
         t0 = time.perf_counter()
         try:
-            self.client.head_bucket(Bucket=self.bucket)
+            self.check_client.head_bucket(Bucket=self.bucket)
         except Exception as exc:  # noqa: BLE001 - readiness reports, never raises; no URL or secret in it
             code = getattr(exc, "response", {}).get("Error", {}).get("Code") if hasattr(exc, "response") else None
             return {"ok": False, "kind": self.kind, "bucket": self.bucket, "error": f"{type(exc).__name__}{f' {code}' if code else ''}"}
         return {"ok": True, "kind": self.kind, "bucket": self.bucket, "ms": round(1000 * (time.perf_counter() - t0), 1)}
 
     def close(self) -> None:
-        with contextlib.suppress(Exception):
-            self.client.close()
+        for c in {id(self.client): self.client, id(self.check_client): self.check_client}.values():
+            with contextlib.suppress(Exception):
+                c.close()

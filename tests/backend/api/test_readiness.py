@@ -52,3 +52,22 @@ def test_a_missing_bucket_makes_the_server_not_ready_and_says_so(tmp_path, monke
             checks = r.json()["checks"]
             assert checks["blobs"]["ok"] is False and checks["database"]["ok"] is True
             assert "kinegraph-test-secret" not in r.text
+
+
+def test_an_unreachable_object_store_is_reported_within_seconds(tmp_path, monkeypatch):
+    for k, v in S3_ENV.items():
+        monkeypatch.setenv(k, v)
+    import socket
+
+    from kinegraph.app import create_app
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    settings = make_settings(tmp_path, blob_url="s3://kg-away/x", s3_endpoint_url=f"http://127.0.0.1:{port}")
+    with TestClient(create_app(settings, runner="inline")) as c:  # starts (sweeps skipped) and says it is not ready
+        t0 = time.monotonic()
+        r = c.get("/readyz")
+        assert r.status_code == 503 and r.json()["checks"]["blobs"] == {"ok": False, "kind": "s3", "bucket": "kg-away",
+                                                                      "error": "EndpointConnectionError"}
+        assert time.monotonic() - t0 < 10  # no retry storm: a load balancer's probe gets its answer
