@@ -23,6 +23,7 @@ import numpy as np
 
 from kinegraph.motion.joints import KINECT_V1_BONES
 from kinegraph.motion.playback import model_from_graph_json
+from kinegraph.motion.streamed import release
 from kinegraph.motion.types import Motion
 
 FORMAT = "kinegraph.viewer/2"
@@ -579,6 +580,7 @@ def encode_graph(
             cols = [mo.cloud_colors(f) for f in sel] if mo.colors is not None else None
             data, table, errs = _pack_frames(mo.joints[first : first + count], clouds, cols, params)
             add_block({"kind": "motion", "motion": mid, "first": first, "count": count, "role": role}, data, table, errs)
+            release(mo)  # a mapped cloud (motion.streamed): the block's pages go back once it is packed
 
     def add_splice(k: int) -> None:
         if k in splice_block:

@@ -10,6 +10,7 @@ BENCHMARKS: dict[str, str] = {
     "distmotion": "kinegraph.bench.distmotion",
     "hour": "kinegraph.bench.hour",
     "paper-4": "kinegraph.bench.paper4",
+    "session-20": "kinegraph.bench.session20",
     "actor": "kinegraph.bench.actor",
     "capture": "kinegraph.bench.capture",
     "load": "kinegraph.bench.load",

@@ -29,6 +29,7 @@ import numpy as np
 
 from kinegraph.motion.joints import KINECT_V1_BONES
 from kinegraph.motion.params import DISTANCES, RepairParams
+from kinegraph.motion.streamed import release
 from kinegraph.motion.types import Motion
 
 __all__ = [
@@ -486,6 +487,13 @@ def _temporal_candidates(m: Motion, suspect: np.ndarray, fit: np.ndarray, thr, p
     return np.where(ok, np.nan_to_num(err, nan=np.inf), np.inf), sk.astype(np.float32), mask, ok
 
 
+def _bounded(n: int, limit: int) -> np.ndarray:
+    """Indices of at most ``limit`` of ``n`` items, evenly spread (all when ``limit`` is 0 or more than ``n``)."""
+    if limit <= 0 or n <= limit:
+        return np.arange(n)
+    return np.unique(np.floor(np.arange(limit) * (n / limit)).astype(np.int64))
+
+
 def repair_motions(motions: list[Motion], params: RepairParams = RepairParams()) -> tuple[list[Motion], RepairReport]:
     """Repair skeletons that do not fit their clouds, by exemplar search over all motions.
 
@@ -528,11 +536,15 @@ def repair_motions(motions: list[Motion], params: RepairParams = RepairParams())
     if params.root_joint >= J:
         raise ValueError(f"RepairParams.root_joint={params.root_joint} but skeletons have {J} joints")
 
-    # exemplar pool: every valid skeleton of every motion
+    # exemplar pool: every valid skeleton of every motion, or, above params.pool_max skeletons,
+    # an even stride through them (neighbouring frames at 30 fps are near twins)
     pool_src = [(mi, f) for mi, m in enumerate(motions) for f in np.flatnonzero(m.valid)]
     pool_idx = np.array(pool_src, dtype=np.int64).reshape(-1, 2)
-    pool_sk = np.concatenate([m.joints[m.valid] for m in motions]).astype(np.float32) if len(pool_idx) else np.zeros((0, J, 3), np.float32)
-    pool_mask = np.concatenate([_joint_mask(m)[m.valid] for m in motions]) if len(pool_idx) else np.zeros((0, J), bool)
+    keep = _bounded(len(pool_idx), params.pool_max)
+    pool_idx = pool_idx[keep]
+    pool_sk = (np.concatenate([m.joints[m.valid] for m in motions])[keep].astype(np.float32) if len(pool_idx)
+               else np.zeros((0, J, 3), np.float32))
+    pool_mask = np.concatenate([_joint_mask(m)[m.valid] for m in motions])[keep] if len(pool_idx) else np.zeros((0, J), bool)
     root = params.exemplar_align == "root"
     pool_root = pool_sk[:, params.root_joint, :] if root else np.zeros((len(pool_sk), 3), np.float32)
     use_bones = params.distance == "bone"
@@ -611,4 +623,5 @@ def repair_motions(motions: list[Motion], params: RepairParams = RepairParams())
         else:
             out_motions.append(m)
         reports.append(MotionRepair(m.name, before, after, replaced, excluded, exemplar, thr, interpolated))
+        release(m)  # a mapped cloud's pages go back: the next motion's are read from its file
     return out_motions, RepairReport(params, reports)

@@ -195,6 +195,9 @@ class RepairParams:
         Random points per suspect frame used to rank all exemplars (coarse stage).
     fine_candidates : int
         Best exemplars of the coarse stage re-scored on ``fit_points`` points (fine stage).
+    pool_max : int
+        Most exemplar skeletons searched: above it, an even stride through all valid frames of
+        all motions (0: every valid frame). Bounds the search of a long session.
     root_joint : int
         Index of the root joint used by ``exemplar_align="root"`` (Kinect v1 HipCenter = 0).
     seed : int
@@ -214,6 +217,7 @@ class RepairParams:
     fit_points: int = 4096  # points per frame for fit errors, 0 = all (exact)
     coarse_points: int = 64  # random points ranking every exemplar
     fine_candidates: int = 8  # exemplars re-scored with fit_points points
+    pool_max: int = 8_000  # most exemplars searched (an even stride above it); 0 = all valid frames
     root_joint: int = 0  # root for "root" alignment (Kinect v1 HipCenter)
     seed: int = 0  # seed of the coarse subsets
 
@@ -239,6 +243,8 @@ class RepairParams:
             raise ValueError(f"RepairParams.fit_points must be >= 0 (0 = all points), got {self.fit_points}")
         if self.coarse_points < 1 or self.fine_candidates < 1:
             raise ValueError("RepairParams.coarse_points and fine_candidates must be at least 1")
+        if self.pool_max < 0:
+            raise ValueError(f"RepairParams.pool_max must be >= 0 exemplars (0 = all valid frames), got {self.pool_max}")
         if self.root_joint < 0:
             raise ValueError(f"RepairParams.root_joint must be a joint index >= 0, got {self.root_joint}")
 

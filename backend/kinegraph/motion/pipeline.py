@@ -50,6 +50,7 @@ from kinegraph.motion.params import GraphParams, params_from_dict, params_to_dic
 from kinegraph.motion.playback import PlaybackModel, model_of
 from kinegraph.motion.quality import accel_reference, seam_jerk, switch_latency
 from kinegraph.motion.splice import Splice, junction_ok, make_splice
+from kinegraph.motion.streamed import release_all
 from kinegraph.motion.transitions import Transition, find_transitions, motion_ranges, pair_cost
 from kinegraph.motion.types import Motion
 
@@ -661,6 +662,7 @@ def build_graph(
     report("deform", 0.0)
     all_sp = [s for s in lsp if s is not None] + list(tsp)
     sclouds = tuple(deform_splices(prepared, all_sp, params.deform, cancel=cancel)) if repair is not None else ()
+    release_all(prepared)  # mapped clouds (streamed.py): the spliced frames' pages go back
     finish("deform", t0)
 
     t0 = time.perf_counter()
@@ -673,6 +675,7 @@ def build_graph(
     t0 = time.perf_counter()
     spans = _spans([m.n_frames for m in prepared], loops, trans, params)
     cloud_q = _cloud_quality(prepared, repair, lsp, tsp, lq, tq, sclouds, spans, params) if repair is not None else None
+    release_all(prepared)
     finish("cloud_quality", t0)
 
     t0 = time.perf_counter()

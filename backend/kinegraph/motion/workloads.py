@@ -101,8 +101,14 @@ def _atomic(path: Path, write: Callable[[str], None]) -> None:
             os.unlink(tmp)
 
 
-def _cached(key: dict, cache_dir: str | os.PathLike | None, make: Callable[[], list[Motion]], prefix: str) -> list[Motion]:
+def _cached(key: dict, cache_dir: str | os.PathLike | None, make: Callable[[], list[Motion]], prefix: str,
+            mapped: bool = False) -> list[Motion]:
+    """The motions of ``key`` from the cache, else made and cached. ``mapped``: returned with
+    their clouds mapped from the cache files (``io.npz.open_npz_mapped``)."""
     from kinegraph.motion.io import load_npz, save_npz
+    from kinegraph.motion.io.npz import open_npz_mapped
+
+    read = open_npz_mapped if mapped else load_npz
 
     digest = hashlib.sha256(json.dumps({**key, "code": _code_digest()}, sort_keys=True).encode()).hexdigest()[:16]
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
@@ -111,7 +117,7 @@ def _cached(key: dict, cache_dir: str | os.PathLike | None, make: Callable[[], l
     if done.is_file():
         try:
             n = json.loads(done.read_text())["motions"]
-            return [load_npz(folder / f"m{i}.npz") for i in range(n)]
+            return [read(folder / f"m{i}.npz") for i in range(n)]
         except (ValueError, KeyError, OSError):
             pass  # a damaged cache entry is regenerated (and rewritten) below
     motions = make()
@@ -122,7 +128,11 @@ def _cached(key: dict, cache_dir: str | os.PathLike | None, make: Callable[[], l
             _atomic(folder / f"m{i}.npz", lambda tmp, m=m: save_npz(m, tmp))
         _atomic(done, lambda tmp: Path(tmp).write_text(json.dumps({**key, "motions": len(motions)}, sort_keys=True)))
     except OSError:
-        pass  # the cache is only a shortcut: an unwritable cache folder must not lose the result
+        return motions  # the cache is only a shortcut: an unwritable cache folder must not lose the result
+    if mapped:
+        n = len(motions)
+        del motions
+        return [read(folder / f"m{i}.npz") for i in range(n)]
     return motions
 
 
@@ -135,6 +145,7 @@ def paper4(
     cache: bool = True,
     spec: Paper4Spec | None = None,
     progress: Callable[[int, int], None] | None = None,
+    mapped: bool = False,
 ) -> list[Motion]:
     """The "paper-4" reference workload: four motions x 900 frames x 20,000 points, 20 joints.
 
@@ -154,6 +165,9 @@ def paper4(
     spec : Paper4Spec, optional
     progress : callable(done, total), optional
         Called after each motion is generated (not when read from the cache).
+    mapped : bool
+        Return the motions with their clouds mapped from the cache files (``streamed.py``);
+        needs ``cache``.
 
     Returns
     -------
@@ -181,7 +195,7 @@ def paper4(
         return make()
     key = {"workload": "paper-4", "seed": seed, "points_per_frame": points_per_frame, "frames": frames,
            "spec": repr(spec)}
-    return _cached(key, cache_dir, make, "paper4")
+    return _cached(key, cache_dir, make, "paper4", mapped=mapped)
 
 
 def demo_motions_with_clouds(
@@ -220,3 +234,125 @@ def demo_motions_with_clouds(
     key = {"workload": "demo", "seed": seed, "points_per_frame": points_per_frame, "corrupt_share": corrupt_share,
            "corrupt_run_frames": list(corrupt_run_frames)}
     return _cached(key, cache_dir, make, "demo")
+
+
+# ---------------------------------------------------------------------------- session-20
+@dataclass(frozen=True)
+class Session20Spec:
+    """The "session-20" workload of issue 16: twenty exercises of one minute with clouds."""
+
+    motions: int = 20  # exercises in the session
+    frames: int = 1_800  # frames per motion (60 s at 30 fps)
+    fps: float = 30.0
+    noise_m: float = 0.005  # Gaussian joint noise added per repeat of a take, metres
+    distance_m: float = 2.5  # the take is staged this far before the sensor, as paper-4's figure stands
+    corrupt_share: float = 0.1
+    corrupt_run_frames: tuple[int, int] = (1, 6)
+    camera_mode: str = "640x480"
+
+
+def datasets_dir() -> Path:
+    """``$KINEGRAPH_DATASETS`` or ``../shared/datasets`` beside the repository."""
+    env = os.environ.get("KINEGRAPH_DATASETS")
+    return Path(env) if env else Path(__file__).resolve().parents[3].parent / "shared" / "datasets"
+
+
+def real_take_files() -> list[Path]:
+    """The real Kinect v1 skeleton takes at 30 fps: Kinder-Gator's exercises, then MSRC-12's."""
+    root = datasets_dir() / "kinect_v1"
+    return sorted((root / "kindergator").glob("POSE-*.csv")) + sorted((root / "msrc12").glob("*.csv"))
+
+
+def _session_take(path: str, index: int, spec: Session20Spec) -> Motion:
+    """Motion ``index`` of session-20: one real take played forward and back (no jump at the
+    turns) with fresh joint noise per repeat until ``spec.frames`` frames, staged before the camera."""
+    import numpy as np
+
+    from kinegraph.motion.actor import stage_before_camera
+    from kinegraph.motion.io import load_motions
+
+    take = load_motions(path)[0]
+    j = take.joints[take.valid]
+    rng = np.random.default_rng(index)
+    parts, n, forward = [], 0, True
+    while n < spec.frames:
+        part = j if forward else j[::-1]
+        parts.append(part + rng.normal(0, spec.noise_m, size=part.shape).astype(np.float32))
+        n += len(part)
+        forward = not forward
+    joints = np.concatenate(parts)[: spec.frames]
+    m = Motion.from_joints(joints, spec.fps, name=take.name, source=Path(path).name)
+    return stage_before_camera(m, distance_m=spec.distance_m)
+
+
+def _make_session_motion(args: tuple) -> str:
+    """Generate one motion of session-20 and write it to ``out`` (run in a worker process)."""
+    path, index, spec, points_per_frame, seed, out = args
+    from kinegraph.motion.io import save_npz
+
+    s = seed * 1000 + index
+    m = _session_take(path, index, spec)
+    m = render_motion(m, camera=DepthCamera.kinect_v1(spec.camera_mode), points_per_frame=points_per_frame, seed=s)
+    if spec.corrupt_share > 0:
+        m, _, _ = corrupt_skeletons(m, spec.corrupt_share, seed=s, run_frames=spec.corrupt_run_frames)
+    m = m.replace(meta={**m.meta, "workload": "session-20"})
+    _atomic(Path(out), lambda tmp: save_npz(m, tmp))
+    return out
+
+
+def session20(
+    *,
+    seed: int = 0,
+    points_per_frame: int = 20_000,
+    frames: int | None = None,
+    motions: int | None = None,
+    cache_dir: str | os.PathLike | None = None,
+    workers: int | None = None,
+    spec: Session20Spec | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Motion]:
+    """The "session-20" workload: twenty motions x 1,800 frames x 20,000 points, 20 joints.
+
+    Each motion is one real take of ``real_take_files()`` (Kinder-Gator's exercises of two
+    people, then MSRC-12), repeated forward and back with 5 mm of joint noise per repeat to
+    ``frames`` frames, staged 2.5 m before a 640x480 Kinect v1 and rendered by the synthetic
+    actor; 10 % of the sensor skeletons are corrupted as in paper-4. About 10 GB of clouds: it
+    is always written to the cache (one ``.npz`` per motion, generated in ``workers``
+    processes, each written as soon as it is made, so an interrupted run resumes) and returned
+    **mapped** (``io.npz.open_npz_mapped``): the skeletons in memory, the clouds in the files.
+
+    Raises
+    ------
+    FileNotFoundError
+        Without the real takes (``$KINEGRAPH_DATASETS``).
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    from kinegraph.motion.io.npz import open_npz_mapped
+
+    spec = spec or Session20Spec()
+    if frames is not None or motions is not None:
+        spec = Session20Spec(**{**spec.__dict__, **({"frames": frames} if frames else {}), **({"motions": motions} if motions else {})})
+    files = real_take_files()
+    if len(files) < spec.motions:
+        raise FileNotFoundError(f"session-20 needs {spec.motions} real takes under {datasets_dir()}/kinect_v1, found {len(files)}; "
+                                "set KINEGRAPH_DATASETS")
+    files = files[: spec.motions]
+    key = {"workload": "session-20", "seed": seed, "points_per_frame": points_per_frame, "spec": repr(spec),
+           "takes": [f.name for f in files]}
+    h = hashlib.sha256(inspect.getsource(_session_take).encode())
+    digest = hashlib.sha256(json.dumps({**key, "code": _code_digest(), "take": h.hexdigest()}, sort_keys=True).encode()).hexdigest()[:16]
+    folder = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) / f"session20-{digest}"
+    folder.mkdir(parents=True, exist_ok=True)
+    todo = [(str(f), i, spec, points_per_frame, seed, str(folder / f"m{i}.npz"))
+            for i, f in enumerate(files) if not (folder / f"m{i}.npz").is_file()]
+    done = spec.motions - len(todo)
+    if todo:
+        n = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+        with ProcessPoolExecutor(n) as pool:
+            for _ in pool.map(_make_session_motion, todo):
+                done += 1
+                if progress is not None:
+                    progress(done, spec.motions)
+        (folder / "complete.json").write_text(json.dumps({**key, "motions": spec.motions}, sort_keys=True))
+    return [open_npz_mapped(folder / f"m{i}.npz") for i in range(spec.motions)]

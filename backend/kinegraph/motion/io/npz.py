@@ -16,6 +16,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import mmap
 import os
 import zipfile
 from typing import IO, Any
@@ -131,13 +132,13 @@ def load_npz(
             fh.close()
 
 
-def _load(fh: Any, src: str, name: str | None, fps: float | None) -> Motion:
+def _load(fh: Any, src: str, name: str | None, fps: float | None, mapped: dict[str, np.ndarray] | None = None) -> Motion:
     _check_sizes(fh, src)
     fh.seek(0)
     try:
         with np.load(fh, allow_pickle=False) as z:
-            # arrays of no Motion field are named in meta, never inflated
-            data = {k: z[k] for k in z.files if k in _KNOWN}
+            # arrays of no Motion field are named in meta, never inflated; mapped ones are not read
+            data = {k: (mapped[k] if mapped and k in mapped else z[k]) for k in z.files if k in _KNOWN}
             extra = sorted(k for k in z.files if k not in _KNOWN)
     except ValueError as exc:
         raise ReaderError(src, f"cannot load the arrays ({exc}); object arrays are refused — store strings and numbers only") from None
@@ -211,10 +212,86 @@ def _load(fh: Any, src: str, name: str | None, fps: float | None) -> Motion:
             meta=meta,
             **kwargs,
         )
-        motion.validate()
+        if mapped:
+            # the mapped cloud is checked for shapes and offsets here; its coordinates were
+            # checked when the file was written (save_npz validates), and a full scan would
+            # read the whole cloud, which streaming exists to avoid
+            motion.replace(points=None, point_offsets=None, colors=None).validate()
+            _check_mapped(motion)
+        else:
+            motion.validate()
     except (ValueError, TypeError) as exc:
         raise ReaderError(src, str(exc)) from None
     return motion
+
+
+def _check_mapped(m: Motion) -> None:
+    p, o, c = m.points, m.point_offsets, m.colors
+    if p is None or o is None:
+        raise ValueError("points and point_offsets go together")
+    if p.ndim != 2 or p.shape[1] != 3 or p.dtype != np.float32:
+        raise ValueError(f"points must be float32 of shape (P, 3), got {p.dtype} {p.shape}")
+    if o.shape != (m.n_frames + 1,) or o.dtype != np.int64:
+        raise ValueError(f"point_offsets must be int64 of shape {(m.n_frames + 1,)}, got {o.dtype} {o.shape}")
+    if o[0] != 0 or o[-1] != p.shape[0] or (np.diff(o) < 0).any():
+        raise ValueError("point_offsets must start at 0, not decrease, and end at len(points)")
+    if c is not None and (c.shape != p.shape or c.dtype != np.uint8):
+        raise ValueError(f"colors must be uint8 of shape {p.shape}, got {c.dtype} {c.shape}")
+
+
+def open_npz_mapped(path: str | os.PathLike, *, source: str | None = None, name: str | None = None) -> Motion:
+    """A native ``.npz`` motion whose cloud (``points``, ``colors``) stays in the file.
+
+    The skeleton arrays are read; the cloud arrays are read-only memory maps of the file's
+    uncompressed members, so a step reads only the frames it touches, and
+    ``kinegraph.motion.streamed.release`` gives their pages back when the step is done.
+    A deflated file is loaded whole (``load_npz``).
+
+    Raises
+    ------
+    ReaderError
+        As ``load_npz``.
+    """
+    src = source or os.fspath(path)
+    with open(path, "rb") as fh:
+        offsets = _stored_members(fh, ("points", "colors"))
+        if "points" not in offsets:
+            fh.seek(0)
+            return _load(fh, src, name, None)
+        mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        mapped = {}
+        for key, (start, shape, dtype) in offsets.items():
+            count = int(np.prod(shape, dtype=np.int64))
+            if start + count * dtype.itemsize > len(mm):
+                raise ReaderError(src, f"array {key!r} is truncated")
+            mapped[key] = np.frombuffer(mm, dtype=dtype, count=count, offset=start).reshape(shape)
+        fh.seek(0)
+        return _load(fh, src, name, None, mapped=mapped)
+
+
+def _stored_members(fh: Any, names: tuple[str, ...]) -> dict[str, tuple[int, tuple[int, ...], np.dtype]]:
+    """Data offset, shape and dtype of each uncompressed C-order member among ``names``."""
+    out = {}
+    try:
+        zf = zipfile.ZipFile(fh)
+        infos = {i.filename[:-4]: i for i in zf.infolist() if i.filename.endswith(".npy")}
+        for key in names:
+            info = infos.get(key)
+            if info is None or info.compress_type != zipfile.ZIP_STORED:
+                continue
+            with zf.open(info) as m:
+                version = np.lib.format.read_magic(m)
+                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+                shape, fortran, dtype = read(m)
+                header_len = m.tell()
+            if fortran and len(shape) > 1:
+                continue
+            fh.seek(info.header_offset + 26)
+            n, extra = np.frombuffer(fh.read(4), "<u2")
+            out[key] = (info.header_offset + 30 + int(n) + int(extra) + header_len, tuple(shape), np.dtype(dtype))
+    except (OSError, zipfile.BadZipFile, ValueError):
+        return {}
+    return out
 
 
 def _check_sizes(fh: Any, src: str) -> None:
