@@ -4,26 +4,16 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawnSync } from 'node:child_process';
-import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync, rmSync } from 'node:fs';
 import { join } from 'node:path';
-import { ART, REPO, TOKEN, launch, startServer, stopServer } from './serve.mjs';
+import { ART, demoMotionFiles, launch, signIn, startServer, stopServer, TOKEN } from './serve.mjs';
 
 let server, browser, files;
 
 before( async () => {
 
 	mkdirSync( ART, { recursive: true } );
-	// two synthetic demo motions (skeletons only) as kinegraph .npz files
-	files = mkdtempSync( join( tmpdir(), 'kinegraph-editor-motions-' ) );
-	const py = spawnSync( join( REPO, '.venv/bin/python' ), [ '-c', `
-import sys
-from kinegraph.motion.io import save_npz
-from kinegraph.motion.synthetic import demo_motions
-for m in demo_motions()[:2]:
-    save_npz(m.replace(points=None, point_offsets=None, colors=None), sys.argv[1] + "/" + m.name.replace(" ", "_") + ".npz")
-`, files ] );
-	assert.equal( py.status, 0, String( py.stderr ) );
+	files = demoMotionFiles( 2 ); // two synthetic demo motions, skeletons only
 	server = await startServer( { KINEGRAPH_SYNTHETIC_BODY_DEFAULT: 'false' } ); // skeleton-only takes stay so here (bodies: body.browser.test.mjs)
 	browser = await launch();
 
@@ -46,10 +36,7 @@ test( 'an animation keeps its preset and overrides; the form shows them again an
 	const api = async ( path ) => ( await fetch( `${ server.base }/api/v1${ path }`, { headers: { Authorization: `Bearer ${ TOKEN }` } } ) ).json();
 	try {
 
-		await page.goto( server.base + '/' );
-		await page.fill( '#token', TOKEN );
-		await page.click( '#sign-in-form button[type=submit]' );
-		await page.waitForSelector( '#tabs:not([hidden])' );
+		await signIn( page, server );
 		const names = spawnSync( 'ls', [ files ] ).stdout.toString().trim().split( '\n' );
 		await page.setInputFiles( '#upload-input', names.map( ( n ) => join( files, n ) ) );
 		await page.waitForFunction( () => document.querySelectorAll( '#motion-table tr[data-id]' ).length === 2 );

@@ -8,7 +8,7 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { join, resolve } from 'node:path';
-import { ART, REPO, TOKEN, launch, litBox, litShare, pixels, startServer, stopServer } from './serve.mjs';
+import { ART, launch, litBox, litShare, pixels, REPO, signIn, startServer, stopServer } from './serve.mjs';
 import { tabletContext } from '../viewer/browser.mjs';
 
 const KG = resolve( REPO, '../shared/datasets/kinect_v1/kindergator/POSE-p565_06-Raise-your-arm-to-one-side-1469182494249.csv' );
@@ -17,35 +17,9 @@ if ( missing && process.env.CI === 'true' ) throw new Error( `real recording ${ 
 
 let server, browser;
 
-async function api( method, path, body ) {
+const api = ( method, path, body ) => server.api( method, path, body );
 
-	const init = { method, headers: { Authorization: `Bearer ${ TOKEN }` } };
-	if ( body instanceof FormData ) init.body = body;
-	else if ( body !== undefined ) {
-
-		init.headers[ 'Content-Type' ] = 'application/json';
-		init.body = JSON.stringify( body );
-
-	}
-
-	const r = await fetch( `${ server.base }/api/v1${ path }`, init );
-	const text = await r.text();
-	if ( ! r.ok ) throw new Error( `${ method } ${ path }: HTTP ${ r.status } ${ text }` );
-	return text ? JSON.parse( text ) : null;
-
-}
-
-async function finished( jobId ) {
-
-	for ( ;; ) {
-
-		const j = await api( 'GET', `/jobs/${ jobId }` );
-		if ( [ 'succeeded', 'failed', 'cancelled' ].includes( j.status ) ) return j;
-		await new Promise( ( r ) => setTimeout( r, 250 ) );
-
-	}
-
-}
+const finished = ( jobId ) => server.job( jobId );
 
 before( async () => {
 
@@ -72,10 +46,7 @@ test( 'a Kinder-Gator CSV uploaded in the editor plays on the tablet with a body
 	let bodied, bare;
 	try {
 
-		await page.goto( server.base + '/' );
-		await page.fill( '#token', TOKEN );
-		await page.click( '#sign-in-form button[type=submit]' );
-		await page.waitForSelector( '#tabs:not([hidden])' );
+		await signIn( page, server );
 		assert.equal( await page.isChecked( '#opt-synthetic-body' ), true, 'a body is asked for by default' );
 		await page.setInputFiles( '#upload-input', KG );
 		await page.waitForSelector( '#uploads .body-status.done', { timeout: 120000 } );

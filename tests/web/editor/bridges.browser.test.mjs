@@ -7,46 +7,20 @@
 // latencies, the health box lists them; in English and in Japanese.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { spawnSync } from 'node:child_process';
-import { mkdirSync, mkdtempSync, readFileSync, readdirSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
+import { mkdirSync, readFileSync, readdirSync, rmSync } from 'node:fs';
 import { join } from 'node:path';
-import { ART, REPO, TOKEN, launch, startServer, stopServer } from './serve.mjs';
+import { ART, demoMotionFiles, launch, signIn, startServer, stopServer } from './serve.mjs';
 
 const JOIN_RGB = [ 0xff, 0x5f, 0xa2 ]; // COLOURS.join of graph-view.js
 
 let server, browser, files, graph, animation;
 
-async function api( method, path, body ) {
-
-	const init = { method, headers: { Authorization: `Bearer ${ TOKEN }` } };
-	if ( body instanceof FormData ) init.body = body;
-	else if ( body !== undefined ) {
-
-		init.headers[ 'Content-Type' ] = 'application/json';
-		init.body = JSON.stringify( body );
-
-	}
-
-	const r = await fetch( `${ server.base }/api/v1${ path }`, init );
-	const text = await r.text();
-	if ( ! r.ok ) throw new Error( `${ method } ${ path }: HTTP ${ r.status } ${ text }` );
-	return text ? JSON.parse( text ) : null;
-
-}
+const api = ( method, path, body ) => server.api( method, path, body );
 
 before( async () => {
 
 	mkdirSync( ART, { recursive: true } );
-	files = mkdtempSync( join( tmpdir(), 'kinegraph-editor-bridges-' ) );
-	const py = spawnSync( join( REPO, '.venv/bin/python' ), [ '-c', `
-import sys
-from kinegraph.motion.io import save_npz
-from kinegraph.motion.synthetic import demo_motions
-for m in demo_motions()[:2]:
-    save_npz(m.replace(points=None, point_offsets=None, colors=None), sys.argv[1] + "/" + m.name.replace(" ", "_") + ".npz")
-`, files ] );
-	assert.equal( py.status, 0, String( py.stderr ) );
+	files = demoMotionFiles( 2 ); // two synthetic demo motions, skeletons only
 	server = await startServer( { KINEGRAPH_SYNTHETIC_BODY_DEFAULT: 'false' } ); // skeleton-only takes stay so here (bodies: body.browser.test.mjs)
 	browser = await launch();
 	// upload, create and build through the REST API (the upload form is tested elsewhere)
@@ -91,10 +65,7 @@ async function openInspect( locale ) {
 	const page = await context.newPage();
 	const errors = [];
 	page.on( 'pageerror', ( e ) => errors.push( e.message ) );
-	await page.goto( server.base + '/' );
-	await page.fill( '#token', TOKEN );
-	await page.click( '#sign-in-form button[type=submit]' );
-	await page.waitForSelector( '#tabs:not([hidden])' );
+	await signIn( page, server );
 	await page.click( '[data-tab=animations]' );
 	await page.locator( '#animation-list li', { hasText: 'Bridged' } ).locator( 'button.open' ).click();
 	await page.waitForSelector( 'body[data-tab=inspect]' );

@@ -5,7 +5,7 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { join, resolve } from 'node:path';
-import { ART, REPO, TOKEN, launch, startServer, stopServer } from './serve.mjs';
+import { ART, launch, REPO, signIn, startServer, stopServer, TOKEN } from './serve.mjs';
 
 const DATASETS = process.env.KINEGRAPH_DATASETS || resolve( REPO, '..', 'shared', 'datasets' );
 const TAKES = [ join( DATASETS, 'kinect_v1', 'msrc12', 'P1_1_1_p06.csv' ),
@@ -44,10 +44,7 @@ test( 'the Download box exports BVH and GLB through export jobs and saves the fi
 	page.on( 'pageerror', ( e ) => errors.push( e.message ) );
 	try {
 
-		await page.goto( server.base + '/' );
-		await page.fill( '#token', TOKEN );
-		await page.click( '#sign-in-form button[type=submit]' );
-		await page.waitForSelector( '#tabs:not([hidden])' );
+		await signIn( page, server );
 		await page.setInputFiles( '#upload-input', TAKES );
 		await page.waitForFunction( () => document.querySelectorAll( '#motion-table tr[data-id]' ).length === 2, null, { timeout: 60000 } );
 		await page.click( '[data-tab=animations]' );

@@ -7,7 +7,7 @@ import assert from 'node:assert/strict';
 import { existsSync, mkdirSync, readdirSync } from 'node:fs';
 import { join, resolve } from 'node:path';
 import { createRequire } from 'node:module';
-import { ART, REPO, TOKEN, launch, litShare, pixels, startServer, stopServer } from './serve.mjs';
+import { ART, launch, litShare, pixels, REPO, signIn, startServer, stopServer, TOKEN } from './serve.mjs';
 import { assertPageHeaders, watchCsp } from '../csp.mjs';
 
 const KINDERGATOR = resolve( REPO, '../shared/datasets/kinect_v1/kindergator' );
@@ -53,9 +53,7 @@ test( 'author: upload, build, inspect, correct with undo, publish; tablet: scan 
 		await page.fill( '#token', 'not-a-token' );
 		await page.click( '#sign-in-form button[type=submit]' );
 		await page.waitForFunction( () => document.querySelector( '#sign-in-error' ).textContent.length > 0 );
-		await page.fill( '#token', TOKEN );
-		await page.click( '#sign-in-form button[type=submit]' );
-		await page.waitForSelector( '#tabs:not([hidden])' );
+		await signIn( page, server, { navigate: false } );
 		assert.equal( await page.evaluate( () => localStorage.getItem( 'kinegraph.token' ) ), TOKEN );
 
 		// motion library: upload the nine files, each with its own progress bar

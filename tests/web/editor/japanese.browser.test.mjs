@@ -8,7 +8,7 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
-import { ART, TOKEN, launch, pixels, startServer, stopServer } from './serve.mjs';
+import { ART, launch, pixels, signIn, startServer, stopServer } from './serve.mjs';
 
 let server, browser;
 
@@ -111,9 +111,7 @@ test( 'Japanese labels and server messages render as glyphs, not boxes', { timeo
 		assertGlyphs( await glyphShots( page, '#sign-in-error', 'トークン存在取消' ), 'server message' );
 
 		// signed in, the library's labels are Japanese too
-		await page.fill( '#token', TOKEN );
-		await page.click( '#sign-in-form button[type=submit]' );
-		await page.waitForSelector( '#tabs:not([hidden])' );
+		await signIn( page, server, { navigate: false } );
 		const upload = ( await page.textContent( '#library label.upload span' ) ).trim();
 		assert.equal( upload, '収録ファイルをアップロード' );
 		assertGlyphs( await glyphShots( page, '#library label.upload span', upload ), 'upload label' );

@@ -9,7 +9,7 @@ import { createHash } from 'node:crypto';
 import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { ART, REPO, TOKEN, launch, litShare, pixels, startServer, stopServer } from './serve.mjs';
+import { ART, launch, litShare, pixels, REPO, signIn, startServer, stopServer, TOKEN } from './serve.mjs';
 import { assertPageHeaders, watchCsp } from '../csp.mjs';
 
 const CHUNK_FRAMES = 15; // frames per uploaded chunk
@@ -221,9 +221,7 @@ test( 'the operator starts a named take at the kiosk from the editor, watches it
 
 		await assertPageHeaders( await page.goto( server.base + '/' ) );
 		assert.equal( await page.textContent( '#sign-in-form button[type=submit]' ), 'サインイン', 'Japanese for a Japanese browser' );
-		await page.fill( '#token', TOKEN );
-		await page.click( '#sign-in-form button[type=submit]' );
-		await page.waitForSelector( '#tabs:not([hidden])' );
+		await signIn( page, server, { navigate: false } );
 		await page.click( '#kiosk summary' );
 		await page.waitForFunction( () => /kiosk 1/.test( document.querySelector( '#agent-select' ).textContent ) && ! document.querySelector( '#take-start' ).disabled );
 		await page.fill( '#take-name', 'arm circles' );
@@ -306,10 +304,7 @@ test( 'the real capture agent (kinegraph-capture kiosk, synthetic camera) record
 	page.on( 'pageerror', ( e ) => errors.push( e.message ) );
 	try {
 
-		await page.goto( server.base + '/' );
-		await page.fill( '#token', TOKEN );
-		await page.click( '#sign-in-form button[type=submit]' );
-		await page.waitForSelector( '#tabs:not([hidden])' );
+		await signIn( page, server );
 		await page.click( '#kiosk summary' );
 		await page.waitForFunction( () => /hall \(online\)/.test( document.querySelector( '#agent-select' ).textContent ), null, { timeout: 30000 } ).catch( ( e ) => {
 

@@ -1,96 +1,38 @@
-// Shared by the editor's browser tests: a real `kinegraph serve` subprocess on a free port of
-// 127.0.0.1 (admin token preset, data in a fresh temporary folder), headless Chromium, pixel helpers.
-import { spawn } from 'node:child_process';
-import { mkdtempSync, rmSync } from 'node:fs';
-import { createServer } from 'node:net';
+// Shared by the editor's browser tests: the real `kinegraph serve` of ../kinegraph.mjs, headless
+// Chromium (../chromium.mjs), where screenshots go, pixel helpers.
+import { spawnSync } from 'node:child_process';
+import { mkdtempSync } from 'node:fs';
 import { tmpdir } from 'node:os';
-import { dirname, join, resolve } from 'node:path';
-import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { join } from 'node:path';
+import { REPO } from '../kinegraph.mjs';
 
-export const REPO = resolve( dirname( fileURLToPath( import.meta.url ) ), '../../..' );
+export { REPO, TOKEN, startServer, stopServer } from '../kinegraph.mjs';
+export { launch } from '../chromium.mjs';
 export const ART = join( REPO, 'artifacts', 'editor' );
-export const TOKEN = 'editor-e2e-admin-token-0123456789abcdef';
-const ARGS = [ '--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run' ];
 
-export function launch() {
+/** Sign in to the editor of `server` with its admin token (first opening the editor unless `navigate` is false). */
+export async function signIn( page, server, { navigate = true } = {} ) {
 
-	return chromium.launch( { executablePath: process.env.CHROMIUM || '/usr/bin/chromium', args: ARGS } );
-
-}
-
-function freePort() {
-
-	return new Promise( ( ok, fail ) => {
-
-		const s = createServer();
-		s.once( 'error', fail );
-		s.listen( 0, '127.0.0.1', () => {
-
-			const { port } = s.address();
-			s.close( () => ok( port ) );
-
-		} );
-
-	} );
+	if ( navigate ) await page.goto( server.base + '/' );
+	await page.fill( '#token', server.token );
+	await page.click( '#sign-in-form button[type=submit]' );
+	await page.waitForSelector( '#tabs:not([hidden])' );
 
 }
 
-/** Start `kinegraph serve` (extra environment `env`); resolves to { base, proc, data } once the API answers. */
-export async function startServer( env = {} ) {
+/** A fresh folder with the first `count` synthetic demo motions, skeletons only, as kinegraph .npz files. */
+export function demoMotionFiles( count = 2 ) {
 
-	const port = await freePort();
-	const data = mkdtempSync( join( tmpdir(), 'kinegraph-editor-' ) );
-	const base = `http://127.0.0.1:${ port }`;
-	const proc = spawn( join( REPO, '.venv/bin/kinegraph' ), [ 'serve', '--data', data, '--port', String( port ) ], {
-		env: { ...process.env, KINEGRAPH_ADMIN_TOKEN: TOKEN, KINEGRAPH_PUBLIC_BASE_URL: base, ...env },
-		stdio: [ 'ignore', 'ignore', 'pipe' ],
-	} );
-	let log = '';
-	proc.stderr.on( 'data', ( d ) => ( log = ( log + d ).slice( - 4000 ) ) );
-	const server = { base, proc, data };
-	const t0 = Date.now();
-	for ( ;; ) {
-
-		if ( proc.exitCode !== null ) throw new Error( `kinegraph serve exited: ${ log }` );
-		try {
-
-			const r = await fetch( `${ base }/api/v1/tokens/me`, { headers: { Authorization: `Bearer ${ TOKEN }` } } );
-			if ( r.ok ) return server;
-
-		} catch { /* not up yet */ }
-
-		// generous: on a busy machine (a fresh clone compiling its bytecode, other test runs) the
-		// server's imports and migrations alone took over 30 s
-		if ( Date.now() - t0 > 120000 ) {
-
-			await stopServer( server );
-			throw new Error( `kinegraph serve did not answer within 120 s: ${ log }` );
-
-		}
-
-		await new Promise( ( r ) => setTimeout( r, 200 ) );
-
-	}
-
-}
-
-/** Stop the server (SIGTERM, SIGKILL after 8 s) and remove its data folder. */
-export async function stopServer( server ) {
-
-	if ( ! server ) return;
-	const { proc } = server;
-	if ( proc.exitCode === null && proc.signalCode === null ) {
-
-		const exited = new Promise( ( r ) => proc.once( 'exit', r ) );
-		proc.kill( 'SIGTERM' );
-		const t = setTimeout( () => proc.kill( 'SIGKILL' ), 8000 );
-		await exited;
-		clearTimeout( t );
-
-	}
-
-	rmSync( server.data, { recursive: true, force: true } );
+	const dir = mkdtempSync( join( tmpdir(), 'kinegraph-editor-motions-' ) );
+	const py = spawnSync( join( REPO, '.venv/bin/python' ), [ '-c', `
+import sys
+from kinegraph.motion.io import save_npz
+from kinegraph.motion.synthetic import demo_motions
+for m in demo_motions()[:int(sys.argv[2])]:
+    save_npz(m.replace(points=None, point_offsets=None, colors=None), sys.argv[1] + "/" + m.name.replace(" ", "_") + ".npz")
+`, dir, String( count ) ] );
+	if ( py.status !== 0 ) throw new Error( `writing the demo motions failed: ${ py.stderr }` );
+	return dir;
 
 }
 

@@ -5,7 +5,7 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
 import { join } from 'node:path';
-import { ART, REPO, TOKEN, launch, startServer, stopServer } from './serve.mjs';
+import { ART, launch, REPO, signIn, startServer, stopServer, TOKEN } from './serve.mjs';
 
 const DATA = join( REPO, 'tests/backend/motion/io/data' );
 let server, browser;
@@ -35,10 +35,7 @@ test( 'uploads report how each file was read; options override it; a misplaced o
 	const lastStatus = async () => ( await page.locator( '#uploads li' ).last().locator( 'span' ).last().textContent() ).trim();
 	try {
 
-		await page.goto( server.base + '/' );
-		await page.fill( '#token', TOKEN );
-		await page.click( '#sign-in-form button[type=submit]' );
-		await page.waitForSelector( '#tabs:not([hidden])' );
+		await signIn( page, server );
 
 		// automatic: the z-up millimetre file is read as such, and says so
 		await page.setInputFiles( '#upload-input', join( DATA, 'video2bvh_cxk_zup_mm.bvh' ) );

@@ -9,14 +9,13 @@ import { createServer } from 'node:http';
 import { tmpdir } from 'node:os';
 import { dirname, join, normalize, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { chromium } from 'playwright-core';
+import { launch } from '../chromium.mjs';
 import validator from 'gltf-validator';
 
 const REPO = resolve( dirname( fileURLToPath( import.meta.url ) ), '../../..' );
 const ART = join( REPO, 'artifacts', 'export' );
 const DATASETS = process.env.KINEGRAPH_DATASETS || resolve( REPO, '..', 'shared', 'datasets' );
 const THREE = join( REPO, 'viewer', 'node_modules', 'three' );
-const ARGS = [ '--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run' ];
 const TAKES = [ join( DATASETS, 'kinect_v1', 'msrc12', 'P1_1_1_p06.csv' ),
 	join( DATASETS, 'kinect_v1', 'kindergator', 'POSE-p565_06-Raise-your-arm-to-one-side-1469182494249.csv' ) ];
 
@@ -111,7 +110,7 @@ before( async () => {
 	} );
 	await new Promise( ( ok ) => server.listen( 0, '127.0.0.1', ok ) );
 	base = `http://127.0.0.1:${ server.address().port }`;
-	browser = await chromium.launch( { executablePath: process.env.CHROMIUM || '/usr/bin/chromium', args: ARGS } );
+	browser = await launch();
 
 } );
 

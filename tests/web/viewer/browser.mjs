@@ -1,15 +1,5 @@
-// Headless Chromium for the viewer's browser tests and benchmark (playwright-core, system Chromium).
-import { chromium } from 'playwright-core';
-
-export const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
-export const ARGS = [ '--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run' ];
-
-/** Headless Chromium; `extraArgs` e.g. a fake camera for the QR scanner test. */
-export function launch( extraArgs = [] ) {
-
-	return chromium.launch( { executablePath: CHROMIUM, args: [ ...ARGS, ...extraArgs ] } );
-
-}
+// Headless Chromium for the viewer's browser tests and benchmark (../chromium.mjs), and a tablet's page.
+export { ARGS, CHROMIUM, launch } from '../chromium.mjs';
 
 /** A tablet: 1024 x 768 landscape (or portrait), touch, mobile viewport. */
 export function tabletContext( browser, { portrait = false, locale = 'en-US' } = {} ) {

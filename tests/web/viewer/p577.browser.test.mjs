@@ -33,23 +33,7 @@ if ( missing && process.env.CI === 'true' ) throw new Error( `real recordings ${
 
 let server, browser, share, graph;
 
-async function api( method, path, body ) {
-
-	const init = { method, headers: { Authorization: `Bearer ${ server.admin }` } };
-	if ( body instanceof FormData ) init.body = body;
-	else if ( body !== undefined ) {
-
-		init.headers[ 'Content-Type' ] = 'application/json';
-		init.body = JSON.stringify( body );
-
-	}
-
-	const r = await fetch( `${ server.url }/api/v1${ path }`, init );
-	const text = await r.text();
-	if ( ! r.ok ) throw new Error( `${ method } ${ path }: HTTP ${ r.status } ${ text }` );
-	return text ? JSON.parse( text ) : null;
-
-}
+const api = ( method, path, body ) => server.api( method, path, body );
 
 before( async () => {
 

@@ -91,10 +91,23 @@ test( 'a share link shows the figure, and a tap switches motion within the annou
 		// tap a motion reachable from here: the button shows the pending switch, which happens after the announced wait
 		const target = page.locator( '#motions button:not(.current):not([disabled])' ).first();
 		const id = await target.getAttribute( 'data-motion' );
+		// whether the tapped button is marked pending, seen as it happens (by the time a locator asks,
+		// a switch a few frames away may be over on a busy machine)
+		await page.evaluate( ( m ) => {
+
+			const rec = globalThis.__rec;
+			rec.pendingSeen = false;
+			new MutationObserver( () => {
+
+				if ( document.querySelector( `#motions button.pending[data-motion="${ m }"]` ) ) rec.pendingSeen = true;
+
+			} ).observe( document.getElementById( 'motions' ), { subtree: true, attributes: true, attributeFilter: [ 'class' ] } );
+
+		}, id );
 		await target.tap();
 		const req = await page.evaluate( () => globalThis.kinegraph.state.lastRequest );
-		assert.ok( req.ok && req.motion === id && req.waitFrames >= 1, JSON.stringify( req ) );
-		if ( req.waitFrames > 3 ) assert.equal( await page.locator( '#motions button.pending' ).count(), 1 );
+		assert.ok( req.ok && req.motion === id && req.waitFrames >= 1 && req.frameWaitFrames >= 1, JSON.stringify( req ) );
+		await page.waitForFunction( () => globalThis.__rec.pendingSeen, null, { timeout: 20000 } );
 		await page.waitForFunction( ( m ) => globalThis.kinegraph.state.lastArrival && globalThis.kinegraph.state.lastArrival.motion === m, id, { timeout: 20000 } );
 		const arr = await page.evaluate( () => globalThis.kinegraph.state.lastArrival );
 		// the announced waits are what the tablet played: the target's first frame frameWaitFrames
