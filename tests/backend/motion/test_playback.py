@@ -351,3 +351,26 @@ def test_model_from_graph_json_reads_per_edge_n_start_and_loop_alignment():
             "splices": {"n": 2, "items": [{}, {}]}}
     md1 = model_from_graph_json(doc1)
     assert md1.start == (0, 10) and md1.loops[0].n == 2 and md1.trans[0].n == 2
+
+
+def test_routes_go_by_the_first_frame_of_the_motion_asked_for():
+    """A's two exits into B: one leaves early and lands in B's lead-in, 40 frames before B's loop;
+    one leaves 20 frames later and lands inside the loop. Routes go by B's first frame (what a
+    visitor sees switch), so the early one is planned although B's loop comes later by it; the
+    time until the loop is the one along that route, and a Player shows both when planned."""
+    loops = [E(0, 79, 0, 10, 2), E(1, 99, 1, 50, 2)]
+    trans = [E(0, 30, 1, 10, 2), E(0, 50, 1, 60, 2), E(1, 90, 0, 20, 2)]
+    md = PlaybackModel([90, 110], loops, trans)
+    f = 20  # standing in A's loop, before both exits
+    plan = md.plan(1, 0, f)
+    assert plan["transition"] == 0 and plan["route"] == [0]
+    t0, t1 = md.trans[0], md.trans[1]
+    assert plan["first_wait"] == t0.entry - f and plan["frame_wait"] == t0.entry - f + t0.n
+    assert plan["wait"] == t0.entry - f + md.goal(0) == plan["frame_wait"] + (loops[1].q1 - t0.q1)
+    # by the loop the late exit would have won: the old rule's choice, now not taken
+    assert t1.entry - f + md.goal(1) < plan["wait"]
+    got = play_request(md, at_tap(md, 0, (f, 0)), 1)
+    assert (got["first"], got["frame"], got["loop"]) == (plan["first_wait"], plan["frame_wait"], plan["wait"])
+    loop_w, frame_w, first = md.tap_waits(0, 1)
+    k = [i for i, tp in enumerate(md.taps(0)) if tp == (f, 0)][0]
+    assert (first[k], frame_w[k], loop_w[k]) == (0, plan["frame_wait"], plan["wait"])
