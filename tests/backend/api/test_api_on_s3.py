@@ -41,6 +41,11 @@ def test_capture_build_edit_publish_download_and_delete_on_a_bucket(on_s3, endpo
     cap = open_capture(c, name="wave")
     for seq, (a, b) in enumerate([(0, 45), (45, 90)]):
         assert put_chunk(c, cap["id"], seq, chunk_bytes(m, a, b)).status_code == 201
+    # the live preview reads the newest chunk's last frame from the bucket by ranged reads
+    p = c.get(f"/api/v1/captures/{cap['id']}/preview", params={"points": 10}, headers=auth()).json()
+    assert p["seq"] == 1 and p["frame"] == 89 and np.allclose(p["joints"], m.joints[89], atol=1e-4)
+    own = m.points[int(m.point_offsets[89]):int(m.point_offsets[90])]
+    assert 0 < len(p["points"]) <= 10 and all(np.abs(own - np.array(q)).max(axis=1).min() < 1e-4 for q in p["points"])
     fin = c.post(f"/api/v1/captures/{cap['id']}/finish", json={"last_seq": 1}, headers=auth())
     assert fin.status_code == 200, fin.text
     captured = fin.json()["motion_id"]
