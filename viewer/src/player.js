@@ -50,6 +50,15 @@ export class ViewerPackage {
 		this.blocks = m.blocks.map( () => null );
 		this.loadedCount = 0;
 		this.maxPointsPerFrame = 0;
+		// memory the resident blocks hold (their bytes and any arrays decoded from them), and
+		// which blocks have arrived at least once (a streamed package evicts and fetches again)
+		this.blockMemory = new Float64Array( m.blocks.length );
+		this.lastMemory = new Float64Array( m.blocks.length ); // what each block took when last here
+		this.residentBytes = 0;
+		this.seen = new Uint8Array( m.blocks.length );
+		this.seenCount = 0;
+		this._wakers = [];
+		this.closed = false;
 
 		// per motion: block index and local frame index of every stored frame (-1: not in the package)
 		this.frameBlock = m.motions.map( ( mo ) => new Int32Array( mo.frames ).fill( - 1 ) );
@@ -112,9 +121,76 @@ export class ViewerPackage {
 
 		}
 
-		if ( this.blocks[ index ] === null ) this.loadedCount ++;
+		if ( this.blocks[ index ] !== null ) this.dropBlock( index );
+		this.loadedCount ++;
 		this.blocks[ index ] = block;
+		let held = buf.byteLength;
+		if ( block.positions && block.positions.buffer !== buf.buffer ) held += block.positions.byteLength;
+		if ( block.colors && block.colors.buffer !== buf.buffer ) held += block.colors.byteLength;
+		this.blockMemory[ index ] = held;
+		this.lastMemory[ index ] = held;
+		this.residentBytes += held;
+		if ( ! this.seen[ index ] ) {
+
+			this.seen[ index ] = 1;
+			this.seenCount ++;
+
+		}
+
 		return block;
+
+	}
+
+	/** Forget block `index` (a streamed package evicts blocks far from the figure; fetched again when needed). */
+	dropBlock( index ) {
+
+		if ( this.blocks[ index ] === null ) return;
+		this.blocks[ index ] = null;
+		this.loadedCount --;
+		this.residentBytes -= this.blockMemory[ index ];
+		this.blockMemory[ index ] = 0;
+
+	}
+
+	/** Wake a streaming loader waiting for the figure to need something else (`loadPackage` with `order`). */
+	wake() {
+
+		const w = this._wakers;
+		this._wakers = [];
+		for ( const f of w ) f();
+
+	}
+
+	/** Stop a streaming loader (its workers end once their fetches are done). */
+	close() {
+
+		this.closed = true;
+		this.wake();
+
+	}
+
+	_sleep() {
+
+		return new Promise( ( resolve ) => this._wakers.push( resolve ) );
+
+	}
+
+	/** Block indices of motion `mi` in frame order (cached). */
+	motionBlocks( mi ) {
+
+		if ( ! this._motionBlocks ) {
+
+			this._motionBlocks = this.manifest.motions.map( () => [] );
+			this.manifest.blocks.forEach( ( b, bi ) => {
+
+				if ( b.holds.kind === 'motion' ) this._motionBlocks[ this.motionIndex.get( b.holds.motion ) ].push( bi );
+
+			} );
+			for ( const list of this._motionBlocks ) list.sort( ( a, b ) => this.manifest.blocks[ a ].holds.first - this.manifest.blocks[ b ].holds.first );
+
+		}
+
+		return this._motionBlocks[ mi ];
 
 	}
 
@@ -410,8 +486,275 @@ export async function loadPackage( baseUrl, options = {} ) {
 	};
 
 	const n = Math.max( 1, options.concurrency || 2 );
+	if ( options.order ) return streamBlocks( pkg, base, fetchFn, options, n );
 	await Promise.all( Array.from( { length: n }, worker ) );
 	return pkg;
+
+}
+
+/**
+ * Blocks by need (issue 16): `options.order(pkg) -> { order, keep }` lists every block, most
+ * needed first (`blockOrder`), the first `keep` of which are never evicted; each free fetcher
+ * takes the first block of the order that is neither here nor on its way, when the blocks before
+ * it and it fit in `options.budgetBytes` (else it waits for `pkg.wake()`). An arrived block that
+ * takes the package over budget evicts resident blocks from the end of the order
+ * (`options.onEvict(index, pkg)` after each). Resolves once every block has arrived at least
+ * once, or, with a budget, once the blocks the order wants first are in and the budget is full;
+ * the fetchers go on until `pkg.close()`. A failed fetch (HTTP error, or a network error without
+ * `waitRetry`) rejects it, or, once it has resolved, is handed to `options.onError(err)`.
+ */
+function streamBlocks( pkg, base, fetchFn, options, n ) {
+
+	const budget = options.budgetBytes > 0 ? options.budgetBytes : Infinity;
+	const blocks = pkg.manifest.blocks;
+	const flying = new Uint8Array( blocks.length );
+	let flyingBytes = 0;
+
+	// a block seen before takes the memory it took then; a new one at most its bytes plus its
+	// decoded positions and colours
+	const estimate = ( i ) => pkg.lastMemory[ i ] || blocks[ i ].bytes + blocks[ i ].points * 3 * ( pkg.bits > 8 ? 3 : 2 );
+	const pick = () => {
+
+		const { order, keep } = options.order( pkg );
+		// what cannot make room: blocks on their way and the kept ones, then those before the candidate
+		let used = flyingBytes;
+		for ( let k = 0; k < keep; k ++ ) used += pkg.blockMemory[ order[ k ] ];
+		for ( let k = 0; k < order.length; k ++ ) {
+
+			const i = order[ k ];
+			if ( pkg.blocks[ i ] !== null || flying[ i ] ) {
+
+				if ( k >= keep ) used += pkg.blockMemory[ i ];
+				continue;
+
+			}
+
+			const need = estimate( i );
+			return used + need <= budget || used === 0 ? i : - 1;
+
+		}
+
+		return - 1;
+
+	};
+
+	// evict from the end of the order until `room` more bytes fit, only blocks needed later than
+	// `spare` (the block that has just arrived or is about to be fetched) and not kept
+	const evict = ( spare, room = 0 ) => {
+
+		if ( pkg.residentBytes + flyingBytes + room <= budget ) return;
+		const { order, keep } = options.order( pkg );
+		const stop = Math.max( keep, order.indexOf( spare ) + 1 );
+		for ( let k = order.length - 1; k >= stop && pkg.residentBytes + flyingBytes + room > budget; k -- ) {
+
+			const i = order[ k ];
+			if ( pkg.blocks[ i ] === null ) continue;
+			pkg.dropBlock( i );
+			if ( options.onEvict ) options.onEvict( i, pkg );
+
+		}
+
+	};
+
+	let settled = false;
+	let resolveP;
+	let rejectP;
+	const all = new Promise( ( resolve, reject ) => {
+
+		resolveP = resolve;
+		rejectP = reject;
+
+	} );
+	const resolveAll = ( value ) => {
+
+		if ( ! settled ) {
+
+			settled = true;
+			resolveP( value );
+
+		}
+
+	};
+	const fetcher = async () => {
+
+		while ( ! pkg.closed ) {
+
+			const i = pick();
+			if ( i < 0 ) {
+
+				if ( pkg.seenCount === blocks.length || budget < Infinity ) resolveAll( pkg );
+				await pkg._sleep();
+				continue;
+
+			}
+
+			evict( i, estimate( i ) ); // make room: far blocks go first
+			flying[ i ] = 1;
+			flyingBytes += estimate( i );
+			try {
+
+				const data = await fetchBlock( pkg, base, fetchFn, options, i );
+				flying[ i ] = 0;
+				flyingBytes -= estimate( i );
+				if ( data.decoded ) pkg.setBlock( i, data.decoded.buffer, data.decoded );
+				else pkg.setBlock( i, data.bytes );
+				evict( i );
+
+			} catch ( err ) {
+
+				flying[ i ] = 0;
+				flyingBytes -= estimate( i );
+				if ( pkg.closed ) return; // stopped meanwhile: nothing to report
+				pkg.close();
+				if ( ! settled ) {
+
+					settled = true;
+					rejectP( err );
+
+				} else if ( options.onError ) options.onError( err );
+
+				return;
+
+			}
+
+			if ( options.onBlock && pkg.blocks[ i ] !== null ) options.onBlock( i, pkg );
+			if ( pkg.seenCount === blocks.length ) resolveAll( pkg );
+			pkg.wake(); // the other fetchers: the budget or the order may have changed
+
+		}
+
+	};
+
+	for ( let k = 0; k < n; k ++ ) fetcher();
+	return all;
+
+}
+
+async function fetchBlock( pkg, base, fetchFn, options, i ) {
+
+	const url = base + pkg.manifest.blocks[ i ].file;
+	for ( ;; ) {
+
+		let data;
+		try {
+
+			const r = await fetchFn( url );
+			if ( ! r.ok ) throw httpError( r, url );
+			data = await r.arrayBuffer();
+
+		} catch ( err ) {
+
+			if ( err.status || ! options.waitRetry ) throw err;
+			await options.waitRetry( err );
+			continue;
+
+		}
+
+		if ( options.decode ) return { decoded: await options.decode( i, data, pkg ) };
+		return { bytes: data };
+
+	}
+
+}
+
+/**
+ * The package's blocks by how soon `player` may show them (issue 16): the transition being
+ * played (its splice, the frames it replaces without its own clouds, its target's blocks), the
+ * current motion's blocks from the one shown onwards, the quickest route to a motion asked for
+ * (the planned route first) — these `keep` blocks are never evicted — then, motion by motion in
+ * the order a tap would reach them soonest, the blocks along each one's quickest route, then the
+ * rest. Reads the player's state; changes nothing.
+ *
+ * @returns {{ order: number[], keep: number }}
+ */
+export function blockOrder( player ) {
+
+	const pkg = player.pkg;
+	const m = pkg.manifest;
+	const md = player.model;
+	const B = m.blocks.length;
+	const T = md.transitionCount;
+	const seen = new Uint8Array( B );
+	const order = [];
+	const push = ( bi ) => {
+
+		if ( bi >= 0 && ! seen[ bi ] ) {
+
+			seen[ bi ] = 1;
+			order.push( bi );
+
+		}
+
+	};
+
+	const pushMotion = ( mi, from = 0 ) => {
+
+		const list = pkg.motionBlocks( mi );
+		let start = 0;
+		while ( start < list.length && m.blocks[ list[ start ] ].holds.first + m.blocks[ list[ start ] ].holds.count <= from ) start ++;
+		for ( let k = 0; k < list.length; k ++ ) push( list[ ( start + k ) % list.length ] );
+
+	};
+
+	const pushTransition = ( ti ) => {
+
+		const t = m.transitions[ ti ];
+		if ( t.splice !== null && t.splice !== undefined ) {
+
+			push( pkg.spliceBlock[ t.splice ] );
+			const sp = m.splices[ t.splice ];
+			if ( ! sp.has_cloud ) for ( const [ id, f ] of sp.replaced ) push( pkg.frameBlock[ pkg.motionIndex.get( id ) ][ f ] );
+
+		}
+
+		pushMotion( pkg.motionIndex.get( t.to ), t.to_frame );
+
+	};
+
+	const pushLoop = ( mi ) => {
+
+		const lp = m.motions[ mi ].loop;
+		if ( lp && lp.splice !== null && lp.splice !== undefined ) push( pkg.spliceBlock[ lp.splice ] );
+
+	};
+
+	const e = player.currentEdge;
+	if ( ! player.standing && e >= 0 && e < T ) pushTransition( e );
+	const here = player.motion;
+	const frame = player.frame >= 0 ? player.frame : player.standFrame;
+	pushLoop( here );
+	pushMotion( here, frame );
+	player._anchor();
+	const a = [ player.anchorMotion, player.anchorFrame, player.anchorAhead ];
+	if ( player.planned >= 0 && player.planned < T ) pushTransition( player.planned );
+	const goal = player.target >= 0 ? player.target : player.home;
+	if ( goal >= 0 && goal !== here ) {
+
+		const p = md.plan( goal, a[ 0 ], a[ 1 ], a[ 2 ], null );
+		if ( p ) for ( const ti of p.route ) {
+
+			if ( ti < T ) pushTransition( ti );
+
+		}
+
+	}
+
+	const keep = order.length;
+	// the routes a tap can start: the motions by how soon a tap would reach them
+	const plans = [];
+	for ( let b = 0; b < md.motionCount; b ++ ) {
+
+		if ( b === here ) continue;
+		const p = md.plan( b, a[ 0 ], a[ 1 ], a[ 2 ], null );
+		if ( p ) plans.push( [ p.frameWait, p.route ] );
+
+	}
+
+	plans.sort( ( x, y ) => x[ 0 ] - y[ 0 ] );
+	for ( const [ , route ] of plans ) for ( const ti of route ) if ( ti < T ) pushTransition( ti );
+	for ( let b = 0; b < md.motionCount; b ++ ) pushLoop( b );
+	for ( let bi = 0; bi < B; bi ++ ) push( bi );
+	return { order, keep };
 
 }
 
