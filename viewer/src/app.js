@@ -3,7 +3,7 @@
 // window.kinegraph exposes the viewer's state for tests and kiosks (read-only use).
 
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { loadPackage, GraphPlayer, decodeBlock } from './player.js';
+import { loadPackage, GraphPlayer, decodeBlock, blockOrder } from './player.js';
 import { CloudView } from './cloud-view.js';
 import { FigureFollow, figureOnScreen } from './follow.js';
 import { MESSAGES, pickLanguage } from './i18n.js';
@@ -52,6 +52,11 @@ const state = {
 	attractAfterS: 0, // seconds without a touch before the tour starts (0: never); ?attract=SECONDS
 	attractDwellS: 0, // seconds the tour shows each motion once it has arrived; ?attract_dwell=SECONDS
 	attractRequests: 0, // motions the tour asked for so far
+	budgetBytes: 0, // memory the package's blocks may hold (?budget_mb=, default 300 MB); blocks far from the figure are evicted
+	residentBytes: 0, // memory the resident blocks hold now
+	peakResidentBytes: 0,
+	evictions: 0,
+	waitingForBlocks: false, // a request waits for blocks still on their way (the status says "loading")
 };
 const STAT_CAPACITY = 1 << 15; // samples kept per figure (18 minutes at 30 fps); later ones only count
 
@@ -138,6 +143,7 @@ function seconds( name, fallback, max ) {
 
 state.attractAfterS = seconds( 'attract', 60, 86400 );
 state.attractDwellS = seconds( 'attract_dwell', 8, 3600 );
+state.budgetBytes = seconds( 'budget_mb', 300, 1e6 ) * 1e6;
 
 // ---------------------------------------------------------------- offline support
 // registered once the first loop plays, so its install does not compete with the first frames
@@ -270,6 +276,11 @@ async function start() {
 			fetch: ( url ) => keptFetch( url.includes( '?' ) ? url : `${ url }?v=${ version }` ),
 			onManifest: ( pkg ) => setup( pkg, info ),
 			onBlock: ( i, pkg ) => blockArrived( i, pkg ),
+			// blocks by need: the current motion, then the routes a tap can start, within the budget
+			order: () => blockOrder( player ),
+			budgetBytes: state.budgetBytes,
+			onEvict: ( i ) => blockEvicted( i ),
+			onError: () => banner( t.networkLost ),
 			decode: workerDecoder(),
 			// network lost while loading: say so, keep playing what is here, go on when it is back
 			waitRetry: () => new Promise( ( resolve ) => {
@@ -417,6 +428,7 @@ function setup( p, info ) {
 			// every switch, a visitor's or the way home of a motion without a loop, moves "current":
 			// the buttons are updated once the step is done (the player is mid-step here)
 			buttonsStale = true;
+			pkg.wake(); // what is needed next has changed
 
 		},
 	} );
@@ -458,9 +470,22 @@ function blockArrived( i, p ) {
 
 }
 
+function blockEvicted( i ) {
+
+	view.dropBlock( i );
+	state.evictions ++;
+	state.blocksLoaded = pkg.loadedCount;
+	state.residentBytes = pkg.residentBytes;
+	player.replan();
+	buttonsStale = true;
+
+}
+
 function handleBlock( i, p ) {
 
 	state.blocksLoaded = p.loadedCount;
+	state.residentBytes = p.residentBytes;
+	state.peakResidentBytes = Math.max( state.peakResidentBytes, p.residentBytes );
 	state.bytes += p.manifest.blocks[ i ].bytes;
 	view.addBlock( i );
 	player.replan();
@@ -506,6 +531,7 @@ function requestMotion( i ) {
 
 	if ( ! player ) return;
 	const r = player.request( i );
+	pkg.wake(); // the blocks along the new route come first
 	const name = buttons[ i ].textContent;
 	// the request's answer, in player steps from state.framesPlayed at the tap: until the figure
 	// shows the target's first frame (frameWaitFrames, what the status counts down), until its loop
@@ -572,7 +598,10 @@ function updateButtons() {
 		const frames = framesToTarget();
 		state.switchIn = frames === null ? null : { frames, framesPlayed: state.framesPlayed }; // what the status says, and when
 		const s = frames === null ? null : frames / player.fps;
-		$( 'status' ).textContent = s !== null && s > 0.05 ? t.switching( pendingName, s ) : t.switchingNow( pendingName );
+		// no plan yet: the route's blocks are on their way (a tap outran the network): say so
+		state.waitingForBlocks = frames === null && player.planned < 0;
+		$( 'status' ).textContent = state.waitingForBlocks ? `${ t.switchingNow( pendingName ) } ${ t.loadingMotion }`
+			: s !== null && s > 0.05 ? t.switching( pendingName, s ) : t.switchingNow( pendingName );
 
 	} else if ( state.phase === 'playing' ) {
 
@@ -621,6 +650,7 @@ function tick( now ) {
 		}
 
 		if ( n === 4 ) acc = 0; // a stalled tab does not fast-forward
+		if ( stepped && state.framesPlayed % 15 === 0 ) pkg.wake(); // the current motion's blocks ahead of the figure come first
 
 	}
 

@@ -142,6 +142,15 @@ export class CloudView {
 
 	}
 
+	/** Forget the per-frame views of block `index` (evicted from the package; added again when it comes back). */
+	dropBlock( index ) {
+
+		this.framePositions[ index ] = null;
+		this.frameColors[ index ] = null;
+		if ( this.shownBlock === index ) this.shownBlock = this.shownLocal = - 1;
+
+	}
+
 	// (re)make the streaming geometry for `points` points (with headroom), off the frame path
 	_grow( points, PositionType ) {
 

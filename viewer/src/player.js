@@ -582,7 +582,8 @@ function streamBlocks( pkg, base, fetchFn, options, n ) {
 			const i = pick();
 			if ( i < 0 ) {
 
-				if ( pkg.seenCount === blocks.length || budget < Infinity ) resolveAll( pkg );
+				// idle: all seen, or the budget full of needed blocks (and none on its way)
+				if ( pkg.seenCount === blocks.length || ( budget < Infinity && ! flying.includes( 1 ) ) ) resolveAll( pkg );
 				await pkg._sleep();
 				continue;
 

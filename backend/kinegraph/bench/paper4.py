@@ -9,11 +9,14 @@ target is at most 10 s on this 2-core machine.
 Workload generation or loading (``load_s``) and numba compilation on a tiny warm-up build
 (``warmup_s``) are printed but not counted in ``total_s``.  ``cpu_s`` is the CPU time the build
 used (both cores counted): on a machine shared with other jobs the wall time ``total_s`` includes
-waiting for a core.
+waiting for a core. The clouds stay in the workload's cache files and are read per motion and per
+frame range (``motion/streamed.py``), as the build job reads them; ``peak_rss_mb`` is the
+process's peak resident set (warm-up included), ``cloud_mb`` the clouds' size for comparison.
 """
 
 from __future__ import annotations
 
+import resource
 import time
 
 DESCRIPTION = "full build (repair, graph, splices, deformation, quality) of paper-4: 4 x 900 frames x 20,000 points"
@@ -43,7 +46,7 @@ def run(quick: bool = False) -> dict:
 
     warm = _warm_up()
     t0 = time.perf_counter()
-    motions = paper4(frames=300, points_per_frame=5000) if quick else paper4()
+    motions = paper4(frames=300, points_per_frame=5000, mapped=True) if quick else paper4(mapped=True)
     load_s = time.perf_counter() - t0
 
     params = preset("default")
@@ -67,6 +70,9 @@ def run(quick: bool = False) -> dict:
         "quality_s": round(quality_s, 2),
         "target_s": TARGET_S,
         "cpu_s": round(cpu, 2),
+        "cpu_target_s": 3,
+        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024),
+        "cloud_mb": round(sum(m.points.nbytes + (m.colors.nbytes if m.colors is not None else 0) for m in motions if m.has_cloud) / 2**20),
         "paper_s": PAPER_S,
         "speedup_vs_paper": round(PAPER_S / total, 1) if total > 0 else None,
         "load_s": round(load_s, 1),

@@ -67,10 +67,17 @@ def store_motion(db: Session, blobs: BlobStorage, motion: Motion, motion_id: str
 
 
 def load_motion(blobs: BlobStorage, row: MotionRow) -> Motion:
-    """The stored motion of ``row`` (named as the row is named now)."""
-    from kinegraph.motion.io import load_npz
+    """The stored motion of ``row`` (named as the row is named now).
 
-    m = load_npz(io.BytesIO(blobs.get(row.blob_key)))
+    The skeleton is read; the cloud stays in the blob's file, memory-mapped
+    (``io.npz.open_npz_mapped``; a bucket's object is downloaded to scratch first, the mapping
+    outlives the scratch file), so a build reads each motion's frames when a step needs them and
+    ``motion.streamed.release`` gives their pages back (issue 16).
+    """
+    from kinegraph.motion.io.npz import open_npz_mapped
+
+    with blobs.local_copy(row.blob_key) as path:
+        m = open_npz_mapped(path, source="upload.npz")  # the source name load_npz gave a blob read from bytes
     return m.replace(name=row.name) if m.name != row.name else m
 
 
