@@ -46,6 +46,12 @@ from kinegraph.motion.transitions import Query, Transition, motion_ranges, pair_
 #: of ``add_shortcuts``. 2 rather than 1: the second best often helps more pairs onward (on four
 #: Kinder-Gator adults 1 left p888 with 5 bridges where 2 found 12 that help); more costs build time.
 _TRIALS_PER_LOOP = 2
+#: Loops (those missing the targets most) that offer candidates in a round, and candidates tried on
+#: the graph's figures per round: bounded so a round costs the same for 9 motions or 20 (each trial
+#: plans every ordered pair anew; trying every loop's made a 20-motion session's shortcut phase
+#: grow with about the fifth power of the motion count).
+_LOOPS_PER_ROUND = 4
+_TRIALS_PER_ROUND = 4
 #: Weight of the overall figures' excess (seconds) against the sum of the pairs' in a shortcut
 #: round's score: large, so a trial that brings the overall median or worst nearer its target wins
 #: over one that only helps pairs far beyond it (the targets are on the overall figures).
@@ -371,7 +377,7 @@ def add_shortcuts(
                 total += _FIGURE_WEIGHT * max(0.0, worst - bp.latency_worst_s)
         return total, per
 
-    def _scored(a: int) -> list[Transition]:
+    def _scored(a: int) -> list[tuple[float, Transition]]:
         # score a's candidates by how much they shorten its tap moments' waits (to the target's
         # first frame, what the player minimises), with the graph's routes onward
         taps = model.taps(a)
@@ -402,7 +408,7 @@ def add_shortcuts(
                 if gain > 0:
                     scored.append((-gain, t.cost, t.target, t.p, t))
         scored.sort(key=lambda x: x[:4])
-        return [x[-1] for x in scored]
+        return [(-x[0], x[-1]) for x in scored]
 
     model = model_of(n_frames, loops, trans, params.splice.n)
     total, per = excess_of(model)
@@ -410,17 +416,20 @@ def add_shortcuts(
         check(cancel, "shortcuts")
         if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (len(trans) + 1):
             break
-        # every loop still missing the targets offers its best few candidates; the one that
-        # lowers the graph's total excess most is added (a loop whose own excess is largest may
-        # have no exit worth a bridge while another's shortcut helps many pairs)
+        # the loops missing the targets most offer their best few candidates; of those that save
+        # most, a few are tried on the graph, and the one that lowers the total excess most is
+        # added (the loop whose own excess is largest may have no exit worth a bridge while
+        # another's shortcut helps many pairs); trials per round stay bounded as sessions grow
+        offering = sorted((k for k in looped if per[k] > 0), key=lambda k: (-per[k], k))[:_LOOPS_PER_ROUND]
+        offers = sorted(((g, a, t) for a in offering for g, t in _scored(a)[:_TRIALS_PER_LOOP]),
+                        key=lambda o: (-o[0], o[1], o[2].target, o[2].p))
         best = None
-        for a in (k for k in looped if per[k] > 0):
-            for t in _scored(a)[:_TRIALS_PER_LOOP]:
-                trial = trans + [t]
-                tmodel = model_of(n_frames, loops, trial, params.splice.n)
-                ttotal, tper = excess_of(tmodel)
-                if ttotal < total - 1e-9 and (best is None or ttotal < best[0] - 1e-12):
-                    best = (ttotal, tper, trial, tmodel, t)
+        for _, _, t in offers[:_TRIALS_PER_ROUND]:
+            trial = trans + [t]
+            tmodel = model_of(n_frames, loops, trial, params.splice.n)
+            ttotal, tper = excess_of(tmodel)
+            if ttotal < total - 1e-9 and (best is None or ttotal < best[0] - 1e-12):
+                best = (ttotal, tper, trial, tmodel, t)
         if best is None:
             break
         total, per, trans, model, t = best
