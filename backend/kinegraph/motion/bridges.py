@@ -316,10 +316,11 @@ def add_shortcuts(
     (``bridges.latency_median_s``, ``latency_worst_s``) are missed (module docstring); sorted by
     (source, target, from_frame).
 
-    Each round scores every candidate out of each loop whose ordered pairs miss the targets by how
-    much it shortens that loop's tap moments' waits, tries the ``_TRIALS_PER_LOOP`` best of every
-    such loop on the graph's figures, and adds the one that lowers the total excess most; it stops
-    when none lowers it or the bridge budget is spent.
+    Each round the ``_LOOPS_PER_ROUND`` loops whose ordered pairs miss the targets most offer their
+    ``_TRIALS_PER_LOOP`` candidates that most shorten their tap moments' waits; the
+    ``_TRIALS_PER_ROUND`` of those that save most are tried on the graph's figures and the one that
+    lowers the total excess most is added. Loops whose offers lower nothing make way for the next
+    ones; it stops when no loop is left to offer or the bridge budget is spent.
     """
     bp = params.bridges
     trans = list(transitions)
@@ -412,6 +413,7 @@ def add_shortcuts(
 
     model = model_of(n_frames, loops, trans, params.splice.n)
     total, per = excess_of(model)
+    tried: set[int] = set()  # loops whose offers lowered nothing
     while total > 1e-9:
         check(cancel, "shortcuts")
         if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (len(trans) + 1):
@@ -420,7 +422,9 @@ def add_shortcuts(
         # most, a few are tried on the graph, and the one that lowers the total excess most is
         # added (the loop whose own excess is largest may have no exit worth a bridge while
         # another's shortcut helps many pairs); trials per round stay bounded as sessions grow
-        offering = sorted((k for k in looped if per[k] > 0), key=lambda k: (-per[k], k))[:_LOOPS_PER_ROUND]
+        offering = sorted((k for k in looped if per[k] > 0 and k not in tried), key=lambda k: (-per[k], k))[:_LOOPS_PER_ROUND]
+        if not offering:
+            break
         offers = sorted(((g, a, t) for a in offering for g, t in _scored(a)[:_TRIALS_PER_LOOP]),
                         key=lambda o: (-o[0], o[1], o[2].target, o[2].p))
         best = None
@@ -431,7 +435,8 @@ def add_shortcuts(
             if ttotal < total - 1e-9 and (best is None or ttotal < best[0] - 1e-12):
                 best = (ttotal, tper, trial, tmodel, t)
         if best is None:
-            break
+            tried.update(offering)
+            continue
         total, per, trans, model, t = best
         shortlist[(t.source, t.target)] = [x for x in shortlist[(t.source, t.target)] if x is not t]
     return sorted(trans, key=lambda t: (t.source, t.target, t.p))
