@@ -446,39 +446,9 @@ export async function loadPackage( baseUrl, options = {} ) {
 		while ( next < pkg.manifest.blocks.length ) {
 
 			const i = next ++;
-			const url = base + pkg.manifest.blocks[ i ].file;
-			for ( ;; ) {
-
-				let data;
-				try {
-
-					const r = await fetchFn( url );
-					if ( ! r.ok ) throw httpError( r, url );
-					data = await r.arrayBuffer();
-
-				} catch ( err ) {
-
-					if ( err.status || ! options.waitRetry ) throw err;
-					await options.waitRetry( err );
-					continue;
-
-				}
-
-				if ( options.decode ) {
-
-					const d = await options.decode( i, data, pkg );
-					pkg.setBlock( i, d.buffer, d );
-
-				} else {
-
-					pkg.setBlock( i, data );
-
-				}
-
-				break;
-
-			}
-
+			const data = await fetchBlock( pkg, base, fetchFn, options, i );
+			if ( data.decoded ) pkg.setBlock( i, data.decoded.buffer, data.decoded );
+			else pkg.setBlock( i, data.bytes );
 			if ( options.onBlock ) options.onBlock( i, pkg );
 
 		}
@@ -631,6 +601,8 @@ function streamBlocks( pkg, base, fetchFn, options, n ) {
 
 }
 
+// Block i fetched (again and again while `options.waitRetry` allows after a network loss) and, with
+// `options.decode`, decoded off this thread: { decoded } or { bytes }. Both loaders use it.
 async function fetchBlock( pkg, base, fetchFn, options, i ) {
 
 	const url = base + pkg.manifest.blocks[ i ].file;

@@ -57,6 +57,37 @@ def claim(ctx: JobContext, job_id: str) -> bool:
         return res.rowcount == 1
 
 
+def own_job_row(s: Session, ctx: JobContext, job_id: str, *, lost: str, discard=None, on_lost=None,
+                on_cancel=None) -> Job:
+    """The job's row, locked for the final commit, while this worker still holds it running.
+
+    Otherwise rolls back and raises: ``LeaseLost(lost)`` when another worker took the job over
+    (``on_lost()`` first: e.g. drop a result only this attempt wrote), ``JobCancelled`` when a cancel
+    was asked meanwhile (``on_cancel()`` first). ``discard()`` runs in both cases (drop this
+    attempt's result). The one place the four job functions end with.
+    """
+    row = s.get(Job, job_id, with_for_update=not ctx.settings.is_sqlite)
+    if row is None or row.worker != ctx.worker or row.status != JobStatus.running.value:
+        s.rollback()
+        for f in (discard, on_lost):
+            if f is not None:
+                f()
+        raise LeaseLost(lost)
+    if row.cancel_requested:
+        s.rollback()
+        for f in (discard, on_cancel):
+            if f is not None:
+                f()
+        raise JobCancelled("cancelled on request")
+    return row
+
+
+def mark_succeeded(row: Job) -> None:
+    """Set a job row succeeded and done, its lease and worker cleared (the caller commits)."""
+    row.status, row.stage, row.fraction = JobStatus.succeeded.value, "done", 1.0
+    row.finished_at, row.worker, row.lease_until, row.error = utcnow(), None, None, None
+
+
 class JobHandle:
     """Progress, cancel and lease of one claimed job.
 

@@ -14,9 +14,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow, utcnow
+from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow
 from kinegraph.db.store import load_motion
-from kinegraph.jobs.status import JobCancelled, JobFailed, JobStatus, LeaseLost
+from kinegraph.jobs.context import mark_succeeded, own_job_row
+from kinegraph.jobs.status import JobCancelled, JobFailed
 
 
 def export_prefix(version: GraphVersion, job_id: str) -> str:
@@ -69,17 +70,10 @@ def export_animation(run: Any, job_id: str) -> str:
         raise JobCancelled("cancelled on request") from None
     run.progress("saving", 0.97)
     with ctx.session_factory() as s:
-        row = s.get(Job, job_id, with_for_update=not ctx.settings.is_sqlite)
-        if row is None or row.worker != ctx.worker or row.status != JobStatus.running.value:
-            s.rollback()
-            raise LeaseLost("another worker took over this export; it writes the files")
-        if row.cancel_requested:
-            s.rollback()
-            ctx.blobs.delete(prefix)
-            raise JobCancelled("cancelled on request")
+        row = own_job_row(s, ctx, job_id, lost="another worker took over this export; it writes the files",
+                          on_cancel=lambda: ctx.blobs.delete(prefix))
         row.payload = {**payload, "result": _jsonable(report)}
-        row.status, row.stage, row.fraction = JobStatus.succeeded.value, "done", 1.0
-        row.finished_at, row.worker, row.lease_until, row.error = utcnow(), None, None, None
+        mark_succeeded(row)
         s.commit()
     return prefix
 

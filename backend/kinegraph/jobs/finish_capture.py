@@ -20,9 +20,10 @@ from sqlalchemy import update
 from kinegraph.motion.io.chunk_format import ChunkError
 from kinegraph.db.chunk_cleanup import remove_chunk_files
 from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
-from kinegraph.db.models import Capture, Job, MotionRow, utcnow
+from kinegraph.db.models import Capture, Job, MotionRow
 from kinegraph.db.store import motion_key
-from kinegraph.jobs.status import JobCancelled, JobFailed, JobStatus, LeaseLost
+from kinegraph.jobs.context import mark_succeeded, own_job_row
+from kinegraph.jobs.status import JobCancelled, JobFailed
 
 
 def _reopen(run: Any, capture_id: str, job_id: str, error: str | None) -> None:
@@ -72,16 +73,10 @@ def finish_capture(run: Any, job_id: str) -> str:
         raise
     run.progress("saving", 0.99)
     with ctx.session_factory() as s:
-        row = s.get(Job, job_id, with_for_update=not ctx.settings.is_sqlite)
-        if row is None or row.worker != ctx.worker or row.status != JobStatus.running.value:
-            # another worker holds the job now and writes the same key; leave its blob alone
-            s.rollback()
-            raise LeaseLost("another worker took over this job; it stores the motion")
-        if row.cancel_requested:
-            s.rollback()
-            ctx.blobs.delete(key)
-            _reopen(run, capture_id, job_id, "finishing was cancelled; finish the capture again")
-            raise JobCancelled("cancelled on request")
+        # when another worker holds the job now it writes the same key: its blob is left alone
+        row = own_job_row(s, ctx, job_id, lost="another worker took over this job; it stores the motion",
+                          on_cancel=lambda: (ctx.blobs.delete(key),
+                                             _reopen(run, capture_id, job_id, "finishing was cancelled; finish the capture again")))
         if s.get(MotionRow, mid) is None:
             s.add(motion_row(mid, header, done))
             s.flush()
@@ -92,8 +87,7 @@ def finish_capture(run: Any, job_id: str) -> str:
             s.rollback()
             ctx.blobs.delete(key)
             raise JobFailed(f"capture {capture_id} stopped waiting for this job (deleted or finished otherwise)")
-        row.status, row.stage, row.fraction = JobStatus.succeeded.value, "done", 1.0
-        row.finished_at, row.worker, row.lease_until, row.error = utcnow(), None, None, None
+        mark_succeeded(row)
         s.commit()
     remove_chunk_files(ctx.blobs, capture_id, keep=ctx.settings.keep_capture_chunks)  # the motion has them all
     return mid

@@ -19,9 +19,9 @@ from typing import Any, Callable
 from sqlalchemy import func, select
 from sqlalchemy.exc import OperationalError
 
-from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow, new_id, utcnow
+from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow, new_id
 from kinegraph.db.store import load_motion, version_prefix
-from kinegraph.jobs.context import JobContext, JobHandle, claim
+from kinegraph.jobs.context import JobContext, JobHandle, claim, mark_succeeded, own_job_row
 from kinegraph.jobs.rows import end_job
 from kinegraph.jobs.status import JobCancelled, JobFailed, JobStatus, LeaseLost, RetryJob
 
@@ -100,15 +100,8 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
                 has_package = True
     run.handle.check()
     with ctx.session_factory() as s:
-        row = s.get(Job, job.id, with_for_update=not ctx.settings.is_sqlite)
-        if row is None or row.worker != ctx.worker or row.status != JobStatus.running.value:
-            s.rollback()
-            ctx.blobs.delete(prefix)
-            raise LeaseLost("another worker took over this job; its result is discarded")
-        if row.cancel_requested:
-            s.rollback()
-            ctx.blobs.delete(prefix)
-            raise JobCancelled("cancelled on request")
+        row = own_job_row(s, ctx, job.id, lost="another worker took over this job; its result is discarded",
+                          discard=lambda: ctx.blobs.delete(prefix))
         number = (s.scalar(select(func.max(GraphVersion.number)).where(GraphVersion.animation_id == anim.id)) or 0) + 1
         quality = graph.get("quality") if isinstance(graph.get("quality"), dict) else None
         health = graph.get("health") if isinstance(graph.get("health"), dict) else None
@@ -120,9 +113,8 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
             ctx.blobs.delete(prefix)
             raise JobFailed.coded("job.deleted_during_build")
         a.current_version_id = vid
-        row.status, row.stage, row.fraction = JobStatus.succeeded.value, "done", 1.0
-        row.finished_at, row.result_version_id, row.worker, row.lease_until = utcnow(), vid, None, None
-        row.error = package_error
+        mark_succeeded(row)
+        row.result_version_id, row.error = vid, package_error
         row.error_code, row.error_params = ("job.package_failed", {"reason": package_reason}) if package_error else (None, None)
         s.commit()
     return vid

@@ -18,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from kinegraph.db.models import Job, MotionRow, utcnow
+from kinegraph.db.models import Job, MotionRow
 from kinegraph.db.store import load_motion, motion_digest
-from kinegraph.jobs.status import JobCancelled, JobFailed, JobStatus, LeaseLost
+from kinegraph.jobs.context import mark_succeeded, own_job_row
+from kinegraph.jobs.status import JobCancelled, JobFailed
 
 
 def body_key(motion_id: str, job_id: str) -> str:
@@ -75,15 +76,8 @@ def render_body(run: Any, job_id: str) -> str:
     data = buf.getvalue()
     key = ctx.blobs.put(body_key(mid, job_id), data)
     with ctx.session_factory() as s:
-        job_row = s.get(Job, job_id, with_for_update=not ctx.settings.is_sqlite)
-        if job_row is None or job_row.worker != ctx.worker or job_row.status != JobStatus.running.value:
-            s.rollback()
-            ctx.blobs.delete(key)
-            raise LeaseLost("another worker took over this job; it stores the body")
-        if job_row.cancel_requested:
-            s.rollback()
-            ctx.blobs.delete(key)
-            raise JobCancelled("cancelled on request")
+        job_row = own_job_row(s, ctx, job_id, lost="another worker took over this job; it stores the body",
+                              discard=lambda: ctx.blobs.delete(key))
         cur = s.get(MotionRow, mid, with_for_update=not ctx.settings.is_sqlite)
         if cur is None or cur.blob_key != row.blob_key or not cur.synthetic_body or cur.body_job_id != job_id:
             s.rollback()
@@ -92,8 +86,7 @@ def render_body(run: Any, job_id: str) -> str:
         old_key = cur.blob_key
         cur.blob_key, cur.size_bytes, cur.sha256 = key, len(data), motion_digest(bodied)
         cur.points, cur.cloud_synthetic = int(bodied.points.shape[0]), True
-        job_row.status, job_row.stage, job_row.fraction = JobStatus.succeeded.value, "done", 1.0
-        job_row.finished_at, job_row.worker, job_row.lease_until, job_row.error = utcnow(), None, None, None
+        mark_succeeded(job_row)
         s.commit()
     ctx.blobs.delete(old_key)
     return mid
