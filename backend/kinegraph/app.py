@@ -25,9 +25,9 @@ from kinegraph.api.observe import install_observe
 from kinegraph.api.limits import BodyLimitMiddleware
 from kinegraph.api.auth import ensure_admin
 from kinegraph.blob_stores import open_blob_store
-from kinegraph.db.chunk_cleanup import sweep_finished_chunks
+from kinegraph.services.chunk_cleanup import sweep_finished_chunks
 from kinegraph.db.session import make_engine, make_session_factory, migrate, session_scope
-from kinegraph.db.store import sweep_orphan_versions
+from kinegraph.services.store import sweep_orphan_versions
 from kinegraph.api.docs_ui import install_docs
 from kinegraph.jobs.context import JobContext
 from kinegraph.security_headers import SecurityHeadersMiddleware, html_page
@@ -80,15 +80,19 @@ def _safe_file(root: Path, rel: str) -> Path | None:
     return p if p.is_file() else None
 
 
+def _app_file(root: Path, path: str) -> Path | None:
+    """The file ``path`` of a browser app's folder, else the app's index.html (None when neither is there)."""
+    f = _safe_file(root, path) if path else None
+    return f if f is not None else _safe_file(root, "index.html")
+
+
 def _mount_static(app: FastAPI, settings: Settings) -> None:
     @app.get("/v/{path:path}", include_in_schema=False)
     def viewer(path: str):
         """The tablet viewer: assets of viewer/, and viewer/index.html for /v/{token}."""
         if (too_long := _long_segment(path)) is not None:
             return too_long
-        f = _safe_file(settings.viewer_dir, path) if path else None
-        if f is None:
-            f = _safe_file(settings.viewer_dir, "index.html")
+        f = _app_file(settings.viewer_dir, path)
         if f is None:
             return JSONResponse({"detail": "the viewer app is not installed on this server (viewer/index.html)"}, 404)
         return _file(f)
@@ -100,9 +104,7 @@ def _mount_static(app: FastAPI, settings: Settings) -> None:
             raise HTTPException(404, f"no API route /{path[:300]}")
         if (too_long := _long_segment(path)) is not None:
             return too_long
-        f = _safe_file(settings.frontend_dir, path) if path else None
-        if f is None:
-            f = _safe_file(settings.frontend_dir, "index.html")
+        f = _app_file(settings.frontend_dir, path)
         if f is None:
             return HTMLResponse("<!doctype html><title>kinegraph</title><h1>kinegraph server</h1>"
                                 "<p>The editor is not installed here. The API is documented at "

@@ -1,11 +1,11 @@
-"""``db.store.StoredNpz``: rows of a stored npz read by slices, from stored and deflated members alike."""
+"""``services.store.StoredNpz``: rows of a stored npz read by slices, from stored and deflated members alike."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from kinegraph.db.store import StoredNpz
+from kinegraph.services.store import StoredNpz
 
 
 @pytest.mark.parametrize("compressed", [False, True])

@@ -19,7 +19,7 @@ from kinegraph.api.deps import ApiError, DbDep, get_or_404
 from kinegraph.api.auth import Editor, Reader, Uploader
 from kinegraph.api.captures import may_use
 from kinegraph.db.models import Agent, AgentCommand, Capture, aware, utcnow
-from kinegraph.db.schemas import (AgentHeartbeat, AgentPublic, CommandCreate, CommandPublic, CommandResult,
+from kinegraph.api.schemas import (AgentHeartbeat, AgentPublic, CommandCreate, CommandPublic, CommandResult,
                                   HeartbeatAnswer)
 
 router = APIRouter(prefix="/agents", tags=["agents"])

@@ -13,8 +13,8 @@ from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, get_or_404
 from kinegraph.api.packages import graph_file, package_file
 from kinegraph.api.auth import Editor, Reader
 from kinegraph.db.models import Animation, GraphVersion, MotionRow
-from kinegraph.db.schemas import AnimationCreate, AnimationPublic, AnimationUpdate, EditsIn, JobPublic, VersionPublic
-from kinegraph.db.store import read_graph_json
+from kinegraph.api.schemas import AnimationCreate, AnimationPublic, AnimationUpdate, EditsIn, JobPublic, VersionPublic
+from kinegraph.services.store import read_graph_json
 from kinegraph.jobs.rows import new_job
 from kinegraph.motion.edit_checks import check_edits
 

@@ -52,11 +52,6 @@ def new_account_token() -> str:
     return TOKEN_PREFIX + secrets.token_urlsafe(32)
 
 
-def new_share_token() -> str:
-    """A fresh 192-bit share token (URL-safe, 32 characters)."""
-    return secrets.token_urlsafe(24)
-
-
 def create_token(db: Session, name: str, kind: str, token: str | None = None) -> tuple[ApiToken, str]:
     """Store a new token of ``kind`` and return its row and its secret."""
     if kind not in SCOPES:

@@ -15,7 +15,7 @@ from fastapi import APIRouter, Query
 
 from kinegraph.api.captures import CaptureDep, public
 from kinegraph.api.deps import BlobsDep, SettingsDep
-from kinegraph.db.store import StoredNpz
+from kinegraph.services.store import StoredNpz
 from kinegraph.api.auth import Reader
 
 router = APIRouter(prefix="/captures", tags=["captures"])

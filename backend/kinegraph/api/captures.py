@@ -1,6 +1,6 @@
 """Captures: the chunked upload of backend/docs/wire-format.md (open, PUT chunks, ask, finish).
 
-Finishing streams the chunks into the motion blob (``db.capture_assembly``): in the request for
+Finishing streams the chunks into the motion blob (``services.capture_assembly``): in the request for
 small captures, in a ``finish_capture`` job (``jobs/finish_capture.py``) for large ones.
 """
 
@@ -23,11 +23,11 @@ from fastapi.responses import JSONResponse
 from kinegraph.motion.io.chunk_format import parse_chunk
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, not_found
 from kinegraph.api.auth import CurrentUser, Principal, Reader, Uploader
-from kinegraph.db.chunk_cleanup import remove_chunk_files
-from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
+from kinegraph.services.chunk_cleanup import remove_chunk_files
+from kinegraph.services.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, CaptureChunk, Job, new_id
-from kinegraph.db.schemas import CaptureCreate, CaptureFinish, CaptureFinished, CaptureFinishing, CapturePublic
-from kinegraph.db.store import motion_key
+from kinegraph.api.schemas import CaptureCreate, CaptureFinish, CaptureFinished, CaptureFinishing, CapturePublic
+from kinegraph.services.store import motion_key
 from kinegraph.jobs.rows import new_job
 from kinegraph.jobs.status import JobStatus
 from kinegraph.motion.io.budget import decode_budget

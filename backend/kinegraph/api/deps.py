@@ -1,4 +1,4 @@
-"""Shared dependencies: settings, database session, blob store, and the ``ApiError`` type."""
+"""Shared dependencies: settings, database session, blob store, job runner, and the ``ApiError`` type."""
 
 from __future__ import annotations
 
@@ -9,31 +9,22 @@ from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
 from kinegraph.blobs import BlobStorage
+from kinegraph.services.errors import ServiceError
 from kinegraph.settings import Settings, get_settings
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 
 
-class ApiError(Exception):
-    """An error answer: HTTP ``status`` with ``{"detail": detail, **extra}``.
+class ApiError(ServiceError):
+    """An error answer: HTTP ``status`` with ``{"detail": detail, **extra}`` and ``headers``.
 
-    With ``code`` (a key of ``kinegraph.messages.CODES``) and its ``params`` the answer also holds
-    ``code`` and ``params``, which the editor renders in the author's language; ``detail`` is then
-    the code's English unless given.
+    A ``ServiceError`` (``code`` and ``params`` as there) with the answer's extra fields and headers.
     """
 
     def __init__(self, status: int, detail: str | None = None, *, code: str | None = None,
                  params: dict[str, Any] | None = None, headers: dict[str, str] | None = None, **extra: Any) -> None:
-        from kinegraph.messages import CODES, text
-
-        if code is not None and code not in CODES:
-            raise KeyError(f"unknown message code {code!r}")
-        params = dict(params or {})
-        if detail is None:
-            detail = text(code, **params) if code else "error"
-        super().__init__(detail)
-        self.status, self.detail, self.extra = status, detail, extra
-        self.code, self.params, self.headers = code, params, headers
+        super().__init__(status, detail, code=code, params=params)
+        self.extra, self.headers = extra, headers
 
 
 def get_db(request: Request) -> Iterator[Session]:

@@ -1,7 +1,7 @@
 """The ONE place where errors become HTTP answers.
 
 ``ValueError``/``TypeError`` from the core (and ``ReaderError``, a ``ValueError``) -> 422 with
-their message; ``ChunkError`` and ``ApiError`` carry their own status. Every answer is JSON
+their message; ``ChunkError``, ``ApiError`` and the services' ``ServiceError`` carry their own status. Every answer is JSON
 ``{"detail": "..."}`` (plus extra fields such as ``missing``) and, for the editor, a message code
 with its parameters (``kinegraph.messages``): the error's own, ``invalid_input`` for the core's
 ``ValueError``/``TypeError`` (the sentence as its ``detail`` parameter) and ``invalid_request`` for a
@@ -15,7 +15,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from kinegraph.api.deps import ApiError
+from kinegraph.services.errors import ServiceError
 
 
 def _value_error(_request: Request, exc: Exception) -> JSONResponse:
@@ -26,7 +26,7 @@ def _value_error(_request: Request, exc: Exception) -> JSONResponse:
     return JSONResponse({"detail": detail, "code": "invalid_input", "params": {"detail": detail}}, status_code=status)
 
 
-def _api_error(_request: Request, exc: ApiError) -> JSONResponse:
+def _api_error(_request: Request, exc: ServiceError) -> JSONResponse:
     coded = {"code": exc.code, "params": exc.params} if exc.code else {}
     return JSONResponse({"detail": exc.detail, **exc.extra, **coded}, status_code=exc.status, headers=exc.headers)
 
@@ -38,7 +38,7 @@ def _validation_error(_request: Request, exc: RequestValidationError) -> JSONRes
 
 
 def install_error_handlers(app: FastAPI) -> None:
-    app.add_exception_handler(ApiError, _api_error)
+    app.add_exception_handler(ServiceError, _api_error)  # ApiError is one
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ValueError, _value_error)
     app.add_exception_handler(TypeError, _value_error)

@@ -23,7 +23,7 @@ from kinegraph.api.auth import Editor, Reader
 from kinegraph.api import blob_files
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep
 from kinegraph.db.models import GraphVersion, Job
-from kinegraph.db.store import read_graph_json
+from kinegraph.services.store import read_graph_json
 from kinegraph.jobs.rows import new_job
 from kinegraph.jobs.status import JobStatus
 

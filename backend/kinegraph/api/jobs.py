@@ -16,7 +16,7 @@ from sqlalchemy import select
 from kinegraph.api.deps import ApiError, DbDep, SettingsDep, get_or_404
 from kinegraph.api.auth import Editor, Reader, bearer_token, hash_token
 from kinegraph.db.models import ApiToken, Job
-from kinegraph.db.schemas import JobPublic
+from kinegraph.api.schemas import JobPublic
 from kinegraph.jobs.rows import request_cancel
 from kinegraph.jobs.status import TERMINAL
 

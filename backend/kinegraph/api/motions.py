@@ -17,8 +17,8 @@ from starlette.concurrency import run_in_threadpool
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, get_or_404
 from kinegraph.api.auth import Editor, Reader
 from kinegraph.db.models import Animation, Job, MotionRow, new_id
-from kinegraph.db.schemas import MotionList, MotionPublic, MotionUpdate
-from kinegraph.db.store import StoredNpz, load_motion, motion_digest, store_motion
+from kinegraph.api.schemas import MotionList, MotionPublic, MotionUpdate
+from kinegraph.services.store import StoredNpz, load_motion, motion_digest, store_motion
 from kinegraph.jobs.rows import new_job, request_cancel
 from kinegraph.jobs.status import TERMINAL, JobStatus
 from kinegraph.motion.io.budget import decode_budget

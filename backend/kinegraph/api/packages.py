@@ -21,7 +21,7 @@ from kinegraph.api.blob_files import redirect
 from kinegraph.api.deps import ApiError
 from kinegraph.blobs import BlobStorage
 from kinegraph.db.models import GraphVersion
-from kinegraph.db.store import package_key, read_graph_json
+from kinegraph.services.store import package_key, read_graph_json
 
 _NAME = re.compile(r"^[A-Za-z0-9_.-]{1,100}$")
 #: a share may be moved to a newer version under the same URL, so caches revalidate (ETag -> 304)

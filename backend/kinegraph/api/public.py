@@ -13,8 +13,8 @@ from kinegraph.api.deps import ApiError, BlobsDep, DbDep
 from kinegraph.api.observe import track_viewer
 from kinegraph.api.packages import graph_file, package_file
 from kinegraph.db.models import Animation, GraphVersion, Share
-from kinegraph.db.schemas import PublicAnimation, PublicMotion
-from kinegraph.db.store import read_graph_json
+from kinegraph.api.schemas import PublicAnimation, PublicMotion
+from kinegraph.services.store import read_graph_json
 
 router = APIRouter(prefix="/public", tags=["public"])
 

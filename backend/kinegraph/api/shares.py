@@ -11,9 +11,10 @@ from fastapi.responses import Response
 from sqlalchemy import select
 
 from kinegraph.api.deps import ApiError, DbDep, SettingsDep, get_or_404
-from kinegraph.api.auth import Editor, Reader, new_share_token
+from kinegraph.api.auth import Editor, Reader
 from kinegraph.db.models import Animation, Share, utcnow
-from kinegraph.db.schemas import ShareCreate, SharePublic
+from kinegraph.api.schemas import ShareCreate, SharePublic
+from kinegraph.services.publishing import publish
 from kinegraph.settings import Settings
 
 router = APIRouter(prefix="/shares", tags=["shares"])
@@ -31,18 +32,6 @@ def public(s: Share, settings: Settings) -> SharePublic:
     return SharePublic(id=s.id, animation_id=s.animation_id, version_id=s.version_id, token=s.token,
                        url=settings.share_url(s.token), qr_png_url=f"{base}/qr.png", qr_svg_url=f"{base}/qr.svg",
                        created_at=s.created_at, revoked_at=s.revoked_at)
-
-
-def publish(db: DbDep, animation_id: str) -> Share:
-    """Add (not commit) a share of the animation's current version."""
-    anim = db.get(Animation, animation_id)
-    if anim is None:
-        raise ApiError(422, code="share.unknown_animation", params={"id": animation_id})
-    if not anim.current_version_id:
-        raise ApiError(409, code="share.not_built")
-    s = Share(animation_id=anim.id, version_id=anim.current_version_id, token=new_share_token())
-    db.add(s)
-    return s
 
 
 @router.post("", response_model=SharePublic, status_code=201)

@@ -10,7 +10,7 @@ from sqlalchemy import select
 from kinegraph.api.deps import DbDep, get_or_404
 from kinegraph.api.auth import Admin, CurrentUser, create_token
 from kinegraph.db.models import ApiToken, utcnow
-from kinegraph.db.schemas import TokenCreate, TokenCreated, TokenPublic
+from kinegraph.api.schemas import TokenCreate, TokenCreated, TokenPublic
 
 router = APIRouter(prefix="/tokens", tags=["tokens"])
 

@@ -68,11 +68,11 @@ def ensure_demo(settings) -> tuple[str, str]:
     """Create (once), build and publish the demo animation; returns (animation id, share token)."""
     from sqlalchemy import select
 
-    from kinegraph.api.shares import publish
     from kinegraph.blob_stores import open_blob_store
     from kinegraph.db.models import Animation, GraphVersion, Share
     from kinegraph.db.session import make_engine, make_session_factory
-    from kinegraph.db.store import store_motion
+    from kinegraph.services.publishing import publish
+    from kinegraph.services.store import store_motion
     from kinegraph.jobs.context import JobContext
     from kinegraph.jobs.functions import run_job
     from kinegraph.jobs.rows import new_job

@@ -1,4 +1,4 @@
-"""SQLAlchemy tables of the server (schemas for the API live in ``db.schemas``).
+"""SQLAlchemy tables of the server (schemas for the API live in ``api.schemas``).
 
 Arrays never live in the database: a motion row points at its ``.npz`` blob, a graph version
 at its result folder. The job row is the truth for job state and progress under both runners.

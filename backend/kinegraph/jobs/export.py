@@ -15,7 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow
-from kinegraph.db.store import load_motion
+from kinegraph.services.store import load_motion
 from kinegraph.jobs.context import mark_succeeded, own_job_row
 from kinegraph.jobs.status import JobCancelled, JobFailed
 

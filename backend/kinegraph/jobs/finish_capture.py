@@ -8,7 +8,7 @@ the capture's "finished" state and the job's success are committed in one transa
 retry never makes a second motion and nothing half-written is ever referenced. Progress is
 chunks joined / chunks. Bad chunks (timestamps decreasing across chunks, a cloud in only some
 chunks) end the job ``failed`` and put the capture back to "open" with ``finish_error``. Once
-the capture is finished its chunk files are removed (``db/chunk_cleanup.py``).
+the capture is finished its chunk files are removed (``services/chunk_cleanup.py``).
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from typing import Any
 from sqlalchemy import update
 
 from kinegraph.motion.io.chunk_format import ChunkError
-from kinegraph.db.chunk_cleanup import remove_chunk_files
-from kinegraph.db.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
+from kinegraph.services.chunk_cleanup import remove_chunk_files
+from kinegraph.services.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, Job, MotionRow
-from kinegraph.db.store import motion_key
+from kinegraph.services.store import motion_key
 from kinegraph.jobs.context import mark_succeeded, own_job_row
 from kinegraph.jobs.status import JobCancelled, JobFailed
 

@@ -20,7 +20,7 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import OperationalError
 
 from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow, new_id
-from kinegraph.db.store import load_motion, version_prefix
+from kinegraph.services.store import load_motion, version_prefix
 from kinegraph.jobs.context import JobContext, JobHandle, claim, mark_succeeded, own_job_row
 from kinegraph.jobs.rows import end_job
 from kinegraph.jobs.status import JobCancelled, JobFailed, JobStatus, LeaseLost, RetryJob

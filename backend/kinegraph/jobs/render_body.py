@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from kinegraph.db.models import Job, MotionRow
-from kinegraph.db.store import load_motion, motion_digest
+from kinegraph.services.store import load_motion, motion_digest
 from kinegraph.jobs.context import mark_succeeded, own_job_row
 from kinegraph.jobs.status import JobCancelled, JobFailed
 

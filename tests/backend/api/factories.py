@@ -161,7 +161,7 @@ def add_version(app, animation_id: str, graph: dict | None = None, package: dict
     import json
 
     from kinegraph.db.models import Animation, GraphVersion, new_id
-    from kinegraph.db.store import version_prefix
+    from kinegraph.services.store import version_prefix
 
     vid = new_id()
     prefix = version_prefix(vid)
@@ -191,3 +191,18 @@ def new_token(client, kind: str, name: str = "t") -> str:
     r = client.post("/api/v1/tokens", json={"name": name, "kind": kind}, headers=auth())
     assert r.status_code == 201, r.text
     return r.json()["token"]
+
+
+def refused(r, status: int, *words: str) -> dict:
+    """Assert that answer ``r`` refuses with ``status`` and that its message names the problem: every
+    one of ``words`` appears in its ``detail`` (case-insensitive; a schema refusal's list of errors
+    is searched as text). Returns the answer's JSON."""
+    import json
+
+    assert r.status_code == status, (status, r.status_code, r.text[:2000])
+    body = r.json()
+    detail = body.get("detail")
+    said = (detail if isinstance(detail, str) else json.dumps(detail)).lower()
+    missing = [w for w in words if w.lower() not in said]
+    assert not missing, f"the {status} answer does not name {missing}: {detail!r}"
+    return body

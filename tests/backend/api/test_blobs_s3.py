@@ -87,7 +87,7 @@ def test_the_contract_of_both_stores(store, tmp_path):
     if store.kind == "s3":
         assert not kept.exists()
     # seekable reads: slices of a stored motion without reading it whole
-    from kinegraph.db.store import StoredNpz
+    from kinegraph.services.store import StoredNpz
     from kinegraph.motion.io import save_npz
     from kinegraph.motion.types import Motion
 

@@ -7,7 +7,7 @@ import io
 import numpy as np
 
 from factories import auth, chunk_bytes, open_capture, put_chunk, sha, swing
-from kinegraph.db.store import motion_digest
+from kinegraph.services.store import motion_digest
 
 
 def test_upload_in_any_order_then_finish_gives_the_same_motion(client):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import Deferred, auth, chunk_bytes, make_settings, open_capture, sha, swing
-from kinegraph.db.capture_assembly import ChunkRef
+from factories import auth, chunk_bytes, Deferred, make_settings, open_capture, refused, sha, swing
+from kinegraph.services.capture_assembly import ChunkRef
 
 
 @pytest.fixture
@@ -41,7 +41,7 @@ def _upload(client, m, step: int = 25, name: str = "arm raise") -> tuple[str, in
 
 def _stored(app, motion_id: str):
     from kinegraph.db.models import MotionRow
-    from kinegraph.db.store import load_motion
+    from kinegraph.services.store import load_motion
 
     with app.state.session_factory() as s:
         row = s.get(MotionRow, motion_id)
@@ -56,7 +56,7 @@ def _ctx(app):
 
 
 def test_small_capture_finishes_in_the_request_with_the_file_save_npz_writes(client):
-    from kinegraph.db.store import motion_digest
+    from kinegraph.services.store import motion_digest
     from kinegraph.motion.io import save_npz
 
     m = swing(130, cloud=True, seed=4)
@@ -106,7 +106,7 @@ def test_large_capture_finishes_in_a_job_and_the_client_polls_until_finished(def
     data = chunk_bytes(m, 0, 5)
     late = client.put(f"/api/v1/captures/{cid}/chunks/{last + 1}", content=data,
                       headers={**auth(), "X-Chunk-SHA256": sha(data)})
-    assert late.status_code == 409
+    refused(late, 409, "finishing", "open a new capture")
     assert run_job(_ctx(app),
                    job_id) == "succeeded"
     st = client.get(f"/api/v1/captures/{cid}", headers=auth()).json()
@@ -237,7 +237,7 @@ def _chunks(blobs, n: int, frames: int = 30, per_frame: int = 4000, seed: int = 
 
 
 def _peak(blobs, refs, key: str) -> int:
-    from kinegraph.db.capture_assembly import CaptureHeader, assemble_motion
+    from kinegraph.services.capture_assembly import CaptureHeader, assemble_motion
     from kinegraph.motion.joints import KINECT_V1
 
     header = CaptureHeader(name="long", fps=30.0, joint_set="kinect_v1", joint_names=KINECT_V1.names)

@@ -110,7 +110,7 @@ def test_frame_ranges_and_chunk_joins_never_change_their_inputs():
 
     from factories import chunk_bytes, swing
     from kinegraph.motion.io.chunk_format import join_chunks, parse_chunk
-    from kinegraph.db.store import frame_arrays
+    from kinegraph.services.store import frame_arrays
 
     m = swing(40, cloud=True)
     before = {k: getattr(m, k).copy() for k in ("joints", "points", "point_offsets", "colors")}
@@ -148,7 +148,7 @@ def test_leftovers_of_killed_writers_are_swept_only_when_old(tmp_path):
     from factories import make_settings
     from kinegraph.db.models import GraphVersion
     from kinegraph.db.session import make_engine, make_session_factory, migrate
-    from kinegraph.db.store import sweep_orphan_versions
+    from kinegraph.services.store import sweep_orphan_versions
 
     b = BlobStore(tmp_path / "blobs")
     old_tmp = b.path("versions/.tmp-abc")

@@ -13,7 +13,7 @@ pytestmark = pytest.mark.slow
 
 
 def test_capture_upload_resumes_after_the_server_is_killed_and_the_motion_is_identical(tmp_path):
-    from kinegraph.db.store import motion_digest
+    from kinegraph.services.store import motion_digest
 
     m = swing(600, cloud=True, seed=3)
     bounds = [(a, min(a + 50, 600)) for a in range(0, 600, 50)]

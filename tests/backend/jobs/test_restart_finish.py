@@ -27,7 +27,7 @@ def _take(frames: int = 3000, per_frame: int = 2500, seed: int = 0):
 
 
 def test_finish_job_killed_midway_is_retried_into_one_motion(tmp_path):
-    from kinegraph.db.store import motion_digest
+    from kinegraph.services.store import motion_digest
 
     m = _take()
     bounds = [(a, a + 30) for a in range(0, m.n_frames, 30)]
