@@ -19,6 +19,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping, Sequence
 
+import numba
 import numpy as np
 
 from kinegraph.motion.joints import KINECT_V1_BONES
@@ -264,6 +265,93 @@ def varint_decode(data: bytes | np.ndarray, count: int) -> np.ndarray:
     return out
 
 
+# ---------------------------------------------------------------------------------- block coding
+@numba.njit(cache=True, nogil=True)
+def _spread3_one(v):
+    x = np.uint32(v)
+    x = (x | (x << np.uint32(8))) & np.uint32(0x0300F00F)
+    x = (x | (x << np.uint32(4))) & np.uint32(0x030C30C3)
+    x = (x | (x << np.uint32(2))) & np.uint32(0x09249249)
+    return x
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def _code_frames_kernel(pts, off):
+    """8-bit quantisation, Morton order and varint gaps of every frame of a block at once.
+
+    The same arithmetic, in the same order, as ``quantise_frame``, ``dequantise``,
+    ``morton_order`` and ``varint_encode`` frame by frame (so the bytes are identical); frame i's
+    points are ``pts[off[i]:off[i + 1]]``. Returns the boxes (F, 2, 3), each frame's varint bytes
+    in ``buf[4 off[i]:]`` with their count, the points' stored order (indices into ``pts``) and
+    each frame's largest quantisation error (NaN for an empty frame).
+    """
+    F = off.shape[0] - 1
+    P = pts.shape[0]
+    top = 255.0
+    boxes = np.zeros((F, 2, 3), dtype=np.float32)
+    order = np.empty(P, dtype=np.int64)
+    buf = np.empty(4 * P, dtype=np.uint8)
+    nbytes = np.zeros(F, dtype=np.int64)
+    errs = np.full(F, np.nan, dtype=np.float64)
+    for i in numba.prange(F):
+        a = off[i]
+        b = off[i + 1]
+        n = b - a
+        if n == 0:
+            continue
+        lo = np.empty(3, dtype=np.float32)
+        ext = np.empty(3, dtype=np.float32)
+        for c in range(3):
+            mn = np.float64(pts[a, c])
+            mx = mn
+            for j in range(a + 1, b):
+                v = np.float64(pts[j, c])
+                if v < mn:
+                    mn = v
+                if v > mx:
+                    mx = v
+            lo[c] = np.float32(mn)
+            ext[c] = np.float32(mx - np.float64(lo[c]))
+            boxes[i, 0, c] = lo[c]
+            boxes[i, 1, c] = ext[c]
+        codes = np.empty(n, dtype=np.uint32)
+        err = np.float32(0.0)
+        for j in range(n):
+            code = np.uint32(0)
+            for c in range(3):
+                lo64 = np.float64(lo[c])
+                e64 = np.float64(ext[c])
+                safe = e64 if ext[c] > 0 else 1.0
+                qv = np.rint((np.float64(pts[a + j, c]) - lo64) / safe * top)
+                if qv < 0.0:
+                    qv = 0.0
+                if qv > top:
+                    qv = top
+                qi = np.uint8(qv)
+                dq = np.float32(lo64 + np.float64(qi) / top * e64)
+                d = abs(dq - pts[a + j, c])
+                if d > err:
+                    err = d
+                code |= _spread3_one(qi) << np.uint32(c)
+            codes[j] = code
+        errs[i] = err
+        o = np.argsort(codes, kind="mergesort")  # stable: ties keep the input order
+        prev = np.uint32(0)
+        w = 4 * a
+        for j in range(n):
+            order[a + j] = a + o[j]
+            v = codes[o[j]] - prev
+            prev = codes[o[j]]
+            while v >= np.uint32(0x80):
+                buf[w] = np.uint8((v & np.uint32(0x7F)) | np.uint32(0x80))
+                v = v >> np.uint32(7)
+                w += 1
+            buf[w] = np.uint8(v)
+            w += 1
+        nbytes[i] = w - 4 * a
+    return boxes, buf, nbytes, order, errs
+
+
 # ---------------------------------------------------------------------------------- colours
 def color_runs_encode(index: np.ndarray) -> bytes:
     """Palette indices (uint8) as runs: for each run of equal indices, the index byte, then the
@@ -384,7 +472,22 @@ def _pack_frames(
     streams = np.zeros(count + 1, np.uint32)
     q_parts, c_parts, errors = [], [], []
     with_colors = bool(colors is not None and params.include_colors and all(c is not None for c in colors))
-    for i in range(count):
+    if coded:  # every frame in one kernel call (the same bytes as the loop below, a frame at a time)
+        thinned = [_thin(len(clouds[i]) if clouds is not None else 0, params.max_points_per_frame) for i in range(count)]
+        parts = [np.zeros((0, 3), np.float32) if clouds is None else (clouds[i] if thinned[i] is None else clouds[i][thinned[i]])
+                 for i in range(count)]
+        offsets[1:] = np.cumsum([len(p) for p in parts])
+        pts = np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros((0, 3), np.float32), dtype=np.float32)
+        boxes, buf, nbytes, order, errs = _code_frames_kernel(pts, offsets.astype(np.int64))
+        streams[1:] = np.cumsum(nbytes)
+        starts = 4 * offsets[:-1].astype(np.int64)
+        q_parts = [buf[starts[i] : starts[i] + nbytes[i]] for i in range(count)]
+        errors = [float(np.float32(e)) for e in errs[np.diff(offsets) > 0]]
+        if with_colors:
+            cols = [colors[i] if thinned[i] is None else colors[i][thinned[i]] for i in range(count)]
+            allc = np.concatenate(cols) if cols else np.zeros((0, 3), np.uint8)
+            c_parts = [allc[order]]
+    for i in range(0 if coded else count):
         pts = clouds[i] if clouds is not None else np.zeros((0, 3), np.float32)
         keep = _thin(len(pts), params.max_points_per_frame)
         if keep is not None:

@@ -164,6 +164,47 @@ def shape_gap(clouds: Sequence[np.ndarray], reference: float, *, max_points: int
     return float(max(gaps) / reference) if gaps else float("nan")
 
 
+def _tree_chamfer(a: np.ndarray, ta, b: np.ndarray, tb) -> float:
+    """``chamfer`` of thinned clouds a, b with their k-d trees built already (the same figure)."""
+    if len(a) == 0 or len(b) == 0:
+        return float("nan")
+    da = tb.query(a, k=1)[0].mean()
+    db = ta.query(b, k=1)[0].mean()
+    return float(0.5 * (da + db))
+
+
+def _junction_gaps(before: Sequence[np.ndarray], after: Sequence[np.ndarray] | None, reference: float,
+                   max_points: int) -> tuple[float, float]:
+    """``shape_gap`` of a junction's captured clouds and of its deformed ones, each cloud's k-d
+    tree built once (the two lists share their first and last clouds, ``junction_clouds``)."""
+    def trees(clouds, reuse=None):
+        thin = [_thin(np.asarray(c), max_points) for c in clouds]
+        out = []
+        for i, t in enumerate(thin):
+            if t.ndim != 2 or t.shape[1] != 3:
+                raise ValueError(f"cloud {i} must have shape (P, 3), got {t.shape}")
+            if reuse is not None and reuse[i] is not None:
+                out.append(reuse[i])
+            else:
+                out.append(cKDTree(t) if len(t) else None)
+        return thin, out
+
+    def gap(thin, tr):
+        if not (np.isfinite(reference) and reference > 0):
+            return float("nan")
+        gaps = [_tree_chamfer(thin[i], tr[i], thin[i + 1], tr[i + 1]) for i in range(len(thin) - 1)]
+        gaps = [g for g in gaps if np.isfinite(g)]
+        return float(max(gaps) / reference) if gaps else float("nan")
+
+    t0, tr0 = trees(before)
+    g0 = gap(t0, tr0)
+    if after is None:
+        return g0, float("nan")
+    shared = [tr0[0]] + [None] * (len(after) - 2) + [tr0[-1]]
+    t1, tr1 = trees(after, shared)
+    return g0, gap(t1, tr1)
+
+
 def fit_summary(fit: np.ndarray, threshold: float = 0.1) -> dict[str, float]:
     """Mean, median, 95th percentile and share above ``threshold`` of fit errors (NaN ignored)."""
     f = np.asarray(fit, dtype=np.float64)
@@ -265,8 +306,8 @@ def cloud_quality(
             per.append(None)
             continue
         # without deformed clouds (deformation off) only the "before" figures exist
-        g0 = shape_gap(junction_clouds(motions, s), ref, max_points=max_points)
-        g1 = shape_gap(junction_clouds(motions, s, c.clouds), ref, max_points=max_points) if c is not None else float("nan")
+        g0, g1 = _junction_gaps(junction_clouds(motions, s), junction_clouds(motions, s, c.clouds) if c is not None else None,
+                                ref, max_points)
         f0, f1 = [], []
         for k, (mi, f) in enumerate(np.asarray(s.replaced)):
             m = motions[int(mi)]

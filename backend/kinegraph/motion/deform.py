@@ -16,7 +16,7 @@ Sumner, Schmid and Pauly, "Embedded Deformation for Shape Manipulation" (SIGGRAP
   E_con = sum_l || v~(h_l) - q_l ||^2  (each handle h_l, deformed through the same node blending,
   reaches its target q_l);
 * E = w_rot E_rot + w_reg E_reg + w_con E_con, minimised by Gauss-Newton on sparse normal
-  equations (scipy.sparse, SuperLU).  E_reg and E_con are linear in the unknowns, so their part
+  equations (scipy.sparse; a sparse Cholesky factorisation, ``_SPDSolver``).  E_reg and E_con are linear in the unknowns, so their part
   of J^T J is assembled once; only the 9x9 blocks of E_rot change per iteration.
 
 For a spliced frame the handles are the captured skeleton's joints and points sampled along its
@@ -33,7 +33,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
 from kinegraph.motion.cancel import check
@@ -292,6 +291,203 @@ def _apply(v: np.ndarray, g: np.ndarray, R: np.ndarray, t: np.ndarray, idx: np.n
     return fn(np.ascontiguousarray(v), g, np.ascontiguousarray(R), np.ascontiguousarray(t), idx, w)
 
 
+# ---------------------------------------------------------------------------------- sparse L D L^T
+# The normal equations are symmetric positive definite (Gauss-Newton with Levenberg damping) and
+# small (12 unknowns a node, about 100 nodes), with the same pattern in every iteration of a
+# frame: the nodes are ordered once by minimum degree on the node graph, the pattern of the
+# factor is found once, and each iteration only refactors the numbers (L D L^T, no pivoting, as
+# SuperLU ran with a symmetric ordering). SuperLU spent
+# most of its 10-25 ms a solve on set-up that is the same every time; this takes about 1 ms.
+
+
+@numba.njit(cache=True, nogil=True)
+def _min_degree_nodes(adj):
+    """Minimum-degree elimination order of a graph given as a dense (N, N) bool adjacency."""
+    N = adj.shape[0]
+    a = adj.copy()
+    for i in range(N):
+        a[i, i] = False
+    alive = np.ones(N, dtype=np.bool_)
+    deg = np.zeros(N, dtype=np.int64)
+    for i in range(N):
+        deg[i] = a[i].sum()
+    order = np.empty(N, dtype=np.int64)
+    nb = np.empty(N, dtype=np.int64)
+    for step in range(N):
+        best = -1
+        for i in range(N):
+            if alive[i] and (best < 0 or deg[i] < deg[best]):
+                best = i
+        order[step] = best
+        alive[best] = False
+        c = 0
+        for j in range(N):
+            if alive[j] and a[best, j]:
+                nb[c] = j
+                c += 1
+        for u in range(c):
+            i = nb[u]
+            a[i, best] = False
+            for v in range(c):
+                j = nb[v]
+                if i != j and not a[i, j]:
+                    a[i, j] = True
+            d = 0
+            for j in range(N):
+                if a[i, j]:
+                    d += 1
+            deg[i] = d
+    return order
+
+
+@numba.njit(cache=True, nogil=True)
+def _ldl_symbolic(Ap, Ai, n):
+    """Elimination tree and column pointers of the strictly lower L of the symmetric CSC
+    pattern (Ap, Ai)."""
+    parent = np.full(n, -1, dtype=np.int64)
+    ancestor = np.full(n, -1, dtype=np.int64)
+    for k in range(n):
+        for p in range(Ap[k], Ap[k + 1]):
+            i = Ai[p]
+            while i != -1 and i < k:
+                nxt = ancestor[i]
+                ancestor[i] = k
+                if nxt == -1:
+                    parent[i] = k
+                i = nxt
+    counts = np.zeros(n, dtype=np.int64)
+    mark = np.full(n, -1, dtype=np.int64)
+    for k in range(n):
+        mark[k] = k
+        for p in range(Ap[k], Ap[k + 1]):
+            i = Ai[p]
+            while i < k and mark[i] != k:
+                counts[i] += 1  # L[k, i] is a nonzero
+                mark[i] = k
+                i = parent[i]
+    Lp = np.zeros(n + 1, dtype=np.int64)
+    for k in range(n):
+        Lp[k + 1] = Lp[k] + counts[k]
+    return parent, Lp
+
+
+@numba.njit(cache=True, nogil=True)
+def _ldl_numeric(Ap, Ai, Ax, n, parent, Lp):
+    """Up-looking L D L^T without pivoting (Davis, LDL): unit L (CSC, strictly lower) and D.
+    Returns (Li, Lx, D, ok); ok is False when a pivot is exactly 0 (a singular matrix)."""
+    nz = Lp[n]
+    Li = np.empty(nz, dtype=np.int64)
+    Lx = np.empty(nz, dtype=np.float64)
+    D = np.empty(n, dtype=np.float64)
+    c = Lp[:n].copy()
+    y = np.zeros(n, dtype=np.float64)
+    s = np.empty(n, dtype=np.int64)
+    mark = np.full(n, -1, dtype=np.int64)
+    for k in range(n):
+        # pattern of row k of L: the etree paths from the entries of A[:k, k], in topological order
+        top = n
+        mark[k] = k
+        for p in range(Ap[k], Ap[k + 1]):
+            i = Ai[p]
+            if i > k:
+                continue
+            y[i] += Ax[p]
+            ln = 0
+            while mark[i] != k:
+                s[ln] = i
+                ln += 1
+                mark[i] = k
+                i = parent[i]
+            while ln > 0:
+                top -= 1
+                ln -= 1
+                s[top] = s[ln]
+        d = y[k]
+        y[k] = 0.0
+        for t in range(top, n):
+            i = s[t]
+            yi = y[i]
+            y[i] = 0.0
+            for p in range(Lp[i], c[i]):
+                y[Li[p]] -= Lx[p] * yi
+            lki = yi / D[i]
+            d -= lki * yi
+            Li[c[i]] = k
+            Lx[c[i]] = lki
+            c[i] += 1
+        if d == 0.0:
+            return Li, Lx, D, False
+        D[k] = d
+    return Li, Lx, D, True
+
+
+@numba.njit(cache=True, nogil=True)
+def _ldl_solve(Lp, Li, Lx, D, n, b):
+    """x with L D L^T x = b."""
+    x = b.copy()
+    for j in range(n):
+        for p in range(Lp[j], Lp[j + 1]):
+            x[Li[p]] -= Lx[p] * x[j]
+    for j in range(n):
+        x[j] /= D[j]
+    for j in range(n - 1, -1, -1):
+        for p in range(Lp[j], Lp[j + 1]):
+            x[j] -= Lx[p] * x[Li[p]]
+    return x
+
+
+class _SPDSolver:
+    """Solves (A_lin + blocks + lam I) x = b, the normal equations of one frame's iterations.
+
+    Built once a frame: a minimum-degree order of the nodes (each node's 12 unknowns kept
+    together), the pattern of A_lin, of the per-node E_rot blocks (rows ``bi``, columns ``bj``)
+    and of the diagonal in that order, A_lin's values in it, and the elimination tree and
+    pattern of the factor. An iteration adds its blocks and damping to a copy of those values
+    in the order scipy.sparse summed them ((A_lin + B) + lam I), factors L D L^T and solves.
+    """
+
+    def __init__(self, A_lin: sp.csr_matrix, bi: np.ndarray, bj: np.ndarray, block: int = 12):
+        n = A_lin.shape[0]
+        N = n // block
+        lin = A_lin.tocoo()
+        br, bc = bi.ravel(), bj.ravel()
+        adj = np.zeros((N, N), dtype=np.bool_)
+        adj[lin.row // block, lin.col // block] = True
+        nodes = _min_degree_nodes(adj)
+        perm = (block * nodes[:, None] + np.arange(block)[None, :]).ravel().astype(np.int64)
+        iperm = np.empty(n, np.int64)
+        iperm[perm] = np.arange(n)
+        # the union pattern, permuted, as sorted keys col * n + row of its CSC storage
+        rows = np.concatenate([iperm[lin.row], iperm[br], np.arange(n)])
+        cols = np.concatenate([iperm[lin.col], iperm[bc], np.arange(n)])
+        keys = np.sort(cols.astype(np.int64) * n + rows)
+        keys = keys[np.concatenate(([True], keys[1:] != keys[:-1]))]
+        self.Ai = (keys % n).astype(np.int64)
+        self.Ap = np.searchsorted(keys // n, np.arange(n + 1)).astype(np.int64)
+
+        def pos(r, c):
+            return np.searchsorted(keys, iperm[c].astype(np.int64) * n + iperm[r])
+
+        self.base = np.zeros(len(keys))
+        self.base[pos(lin.row, lin.col)] = lin.data
+        self.pos_blocks = pos(br, bc)
+        self.pos_diag = pos(np.arange(n), np.arange(n))
+        self.perm, self.n = perm, n
+        self.parent, self.Lp = _ldl_symbolic(self.Ap, self.Ai, n)
+
+    def solve(self, blocks: np.ndarray, lam: float, b: np.ndarray) -> np.ndarray:
+        """``RuntimeError`` for an exactly singular matrix (as SuperLU said)."""
+        vals = self.base.copy()
+        vals[self.pos_blocks] += blocks.ravel()
+        vals[self.pos_diag] += lam
+        Li, Lx, D, ok = _ldl_numeric(self.Ap, self.Ai, vals, self.n, self.parent, self.Lp)
+        if not ok:
+            raise RuntimeError("the normal equations are singular")
+        x = np.empty(self.n)
+        x[self.perm] = _ldl_solve(self.Lp, Li, Lx, D, self.n, np.ascontiguousarray(b[self.perm], dtype=np.float64))
+        return x
+
+
 # ---------------------------------------------------------------------------------- energies
 def _linear_system(g, edges, hidx, hw, h, q, params):
     """Sparse Jacobian J (rows, 12N) and constant c of the linear residuals r = J x + c."""
@@ -527,7 +723,6 @@ def embedded_deform(
     # block-diagonal pattern of the E_rot normal equations (9x9 per node, on R entries)
     bi = (12 * np.arange(N))[:, None, None] + np.arange(9)[None, :, None] + np.zeros((1, 1, 9), np.int64)
     bj = bi.transpose(0, 2, 1)
-    eye = sp.identity(12 * N, format="csr")
     rcols = (12 * np.arange(N))[:, None] + np.arange(9)
 
     # points follow the same nodes whatever the maps: blend them once, and bound how far a step
@@ -553,21 +748,21 @@ def embedded_deform(
     last_step = 0.0
     step_tol = params.step_tolerance
     newton = False
+    solver = _SPDSolver(A_lin, bi, bj)
     while its < params.iterations:
         its += 1
         rr, Jr = _rot_terms(x)
         JtJ = np.einsum("nai,naj->nij", Jr, Jr) * params.w_rot
         Jtr = np.einsum("nai,na->ni", Jr, rr) * params.w_rot
         H = JtJ + np.einsum("na,aij->nij", rr, _ROT_HESS) * params.w_rot if newton else JtJ
-        B = sp.csr_matrix((H.ravel(), (bi.ravel(), bj.ravel())), shape=(12 * N, 12 * N))
-        A = (A_lin + B + lam * eye).tocsc()
         grad = A_lin @ x.ravel() + b_lin
         grad[rcols] += Jtr
-        # SPD system: symmetric ordering and no pivoting (about 5x faster than SuperLU's default);
-        # refactored every iteration (reusing one factorisation as a CG preconditioner cost more)
+        # SPD system: sparse Cholesky, the ordering and the factor's pattern found once a frame
+        # (``_SPDSolver``; SuperLU with a symmetric ordering took 10-25 ms a solve for the same
+        # result to rounding); refactored every iteration (reusing one factorisation as a CG
+        # preconditioner cost more)
         try:
-            lu = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-            delta = lu.solve(-grad).reshape(N, 12)
+            delta = solver.solve(H, lam, -grad).reshape(N, 12)
         except RuntimeError:  # only a Newton matrix can be singular (Gauss-Newton's is positive definite)
             if not newton:
                 raise

@@ -293,6 +293,159 @@ def _fit_grid_kernel(subsets, sub_shift, skels, masks, skel_shift, bones, use_bo
     return fn(subsets, sub_shift, skels, masks, skel_shift, bones, use_bones)
 
 
+#: exemplars within this many metres (largest joint displacement, root-aligned when the search
+#: is) of a cluster's leader share it; measured on session-20 and paper-4 (docs/method.md
+#: "Sessions at scale"): smaller leaves too many leaders to score, larger bounds too loosely
+CLUSTER_RADIUS = 0.05
+#: slack (m) on the pruning bound for float32 rounding of the distances and displacements
+#: (about 1e-7 m at body scale): an exemplar is skipped only when it is certainly worse
+_BOUND_SLACK = 1e-4
+
+
+@numba.njit(cache=True, nogil=True)
+def _leader_clusters(skels, masks, shift, radius):
+    """Leader clustering of exemplar skeletons (S, J, 3) by the largest joint displacement.
+
+    Skeleton s joins the first leader with the same joint mask whose used joints (shifted by
+    ``shift``) all lie within ``radius`` of its own; otherwise it leads a cluster of its own.
+    Returns the leader of each skeleton (S,) and each skeleton's displacement to it (S,).
+    """
+    S, J = skels.shape[0], skels.shape[1]
+    leader = np.empty(S, dtype=np.int64)
+    disp = np.zeros(S, dtype=np.float32)
+    leaders = np.empty(S, dtype=np.int64)
+    L = 0
+    r2 = radius * radius
+    for s in range(S):
+        found = -1
+        for li in range(L):
+            c = leaders[li]
+            same = True
+            for j in range(J):
+                if masks[s, j] != masks[c, j]:
+                    same = False
+                    break
+            if not same:
+                continue
+            worst = 0.0
+            for j in range(J):
+                if masks[s, j]:
+                    dx = (skels[s, j, 0] - shift[s, 0]) - (skels[c, j, 0] - shift[c, 0])
+                    dy = (skels[s, j, 1] - shift[s, 1]) - (skels[c, j, 1] - shift[c, 1])
+                    dz = (skels[s, j, 2] - shift[s, 2]) - (skels[c, j, 2] - shift[c, 2])
+                    d = dx * dx + dy * dy + dz * dz
+                    if d > worst:
+                        worst = d
+                        if worst > r2:
+                            break
+            if worst <= r2:
+                found = c
+                disp[s] = np.float32(np.sqrt(worst))
+                break
+        if found < 0:
+            leaders[L] = s
+            L += 1
+            found = s
+        leader[s] = found
+    return leader, disp
+
+
+@numba.njit(cache=True, nogil=True)
+def _topk_insert(vals, idx, v, s):
+    """Insert (v, s) into the ascending top-k arrays ``vals``/``idx`` if it belongs there."""
+    k = vals.shape[0]
+    if not v < vals[k - 1]:
+        return
+    m = k - 1
+    while m > 0 and vals[m - 1] > v:
+        vals[m] = vals[m - 1]
+        idx[m] = idx[m - 1]
+        m -= 1
+    vals[m] = v
+    idx[m] = s
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def _coarse_topk_kernel(subsets, sub_shift, skels, masks, skel_shift, bones, use_bones, leaders, members_start,
+                        members, disp, radius, k):
+    """The ``k`` exemplars of least coarse fit error per point subset, and those errors.
+
+    Exactly the ``k`` smallest entries of the full (Q, S) grid ``_fit_grid_kernel`` would give
+    (ties aside): every cluster leader is scored, and a member s of leader c is scored unless
+    ``err(c) - disp[s]`` already exceeds the k-th best error found (the distance of a point to
+    skeleton s is within disp[s] of its distance to skeleton c, so s cannot rank among the best).
+    ``members[members_start[li]:members_start[li + 1]]`` are leader li's members (itself excluded);
+    ``radius[li]`` their largest displacement. Unscored or undefined entries are -1 / inf.
+    """
+    Q = subsets.shape[0]
+    n = subsets.shape[1]
+    L = leaders.shape[0]
+    KM = max(bones.shape[0], skels.shape[1])
+    out_i = np.full((Q, k), -1, dtype=np.int64)
+    out_v = np.full((Q, k), np.inf, dtype=np.float64)
+    for q in numba.prange(Q):
+        prim = np.empty((KM, 7), dtype=np.float32)
+        lv = np.empty(L, dtype=np.float64)
+        tv = np.full(k, np.inf, dtype=np.float64)
+        ti = np.full(k, -1, dtype=np.int64)
+        for li in range(L):
+            s = leaders[li]
+            K = _prims(skels[s], masks[s], bones, use_bones, sub_shift[q, 0] - skel_shift[s, 0],
+                       sub_shift[q, 1] - skel_shift[s, 1], sub_shift[q, 2] - skel_shift[s, 2], prim)
+            v = _mean_dist(subsets[q], 0, n, 1, prim, K, use_bones)
+            if not np.isfinite(v):
+                v = np.inf
+            lv[li] = v
+            _topk_insert(tv, ti, v, s)
+        # clusters by their bound, best first: the k-th best error falls fast and prunes the rest
+        lb = np.empty(L, dtype=np.float64)
+        for li in range(L):
+            lb[li] = lv[li] - radius[li]
+        order = np.argsort(lb)
+        for oi in range(L):
+            li = order[oi]
+            if lb[li] > tv[k - 1] + _BOUND_SLACK:
+                break
+            for mi in range(members_start[li], members_start[li + 1]):
+                s = members[mi]
+                if lv[li] - disp[s] > tv[k - 1] + _BOUND_SLACK:
+                    continue
+                K = _prims(skels[s], masks[s], bones, use_bones, sub_shift[q, 0] - skel_shift[s, 0],
+                           sub_shift[q, 1] - skel_shift[s, 1], sub_shift[q, 2] - skel_shift[s, 2], prim)
+                v = _mean_dist(subsets[q], 0, n, 1, prim, K, use_bones)
+                if not np.isfinite(v):
+                    v = np.inf
+                _topk_insert(tv, ti, v, s)
+        for m in range(k):
+            out_i[q, m] = ti[m]
+            out_v[q, m] = tv[m]
+    return out_i, out_v
+
+
+class _ExemplarIndex:
+    """Exemplar skeletons grouped by pose for the coarse search (``_coarse_topk_kernel``)."""
+
+    def __init__(self, skels: np.ndarray, masks: np.ndarray, shift: np.ndarray, radius: float = CLUSTER_RADIUS):
+        self.skels, self.masks, self.shift = skels, masks, shift
+        leader, disp = _leader_clusters(skels, masks, shift, np.float32(radius))
+        self.disp = disp
+        self.leaders = np.flatnonzero(leader == np.arange(len(leader))).astype(np.int64)
+        slot = np.full(len(leader), -1, np.int64)
+        slot[self.leaders] = np.arange(len(self.leaders))
+        nonlead = np.flatnonzero(leader != np.arange(len(leader)))
+        order = nonlead[np.argsort(slot[leader[nonlead]], kind="stable")]
+        self.members = order.astype(np.int64)
+        counts = np.bincount(slot[leader[nonlead]], minlength=len(self.leaders))
+        self.members_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.radius = np.zeros(len(self.leaders), np.float32)
+        if len(nonlead):
+            np.maximum.at(self.radius, slot[leader[nonlead]], disp[nonlead])
+
+    def topk(self, subsets, sub_shift, bones, use_bones, k):
+        return _coarse_topk_kernel(subsets, sub_shift, self.skels, self.masks, self.shift, bones, use_bones,
+                                   self.leaders, self.members_start, self.members, self.disp, self.radius, int(k))
+
+
 # ---------------------------------------------------------------------------------- helpers
 def bones_for(motion: Motion) -> np.ndarray:
     """(B, 2) int64 bone index pairs of a motion's joint set (Kinect v1 only).
@@ -553,6 +706,7 @@ def repair_motions(motions: list[Motion], params: RepairParams = RepairParams())
         for m in motions:
             bones_for(m)
     rng = np.random.default_rng(params.seed)
+    index = None  # the exemplar clusters, made when the first motion has suspects
 
     out_motions: list[Motion] = []
     reports: list[MotionRepair | None] = []
@@ -574,17 +728,20 @@ def repair_motions(motions: list[Motion], params: RepairParams = RepairParams())
             if len(suspect) and len(pool_sk):
                 subs = _coarse_subsets(m, suspect, params.coarse_points, rng)
                 sub_root = m.joints[suspect, params.root_joint, :] if root else np.zeros((len(suspect), 3), np.float32)
-                coarse = _fit_grid_kernel(subs, np.ascontiguousarray(sub_root, np.float32), pool_sk, pool_mask,
-                                          np.ascontiguousarray(pool_root, np.float32), bones, use_bones)
-                coarse = np.nan_to_num(coarse, nan=np.inf)
-                k = min(params.fine_candidates, coarse.shape[1])
-                best = np.argpartition(coarse, k - 1, axis=1)[:, :k]  # (Q, k) pool indices
+                # the k best exemplars by the coarse error, as a full grid's argpartition would pick
+                # them, without scoring the exemplars a near pose already shows to be worse
+                k = min(params.fine_candidates, len(pool_sk))
+                if index is None:
+                    index = _ExemplarIndex(pool_sk, pool_mask, np.ascontiguousarray(pool_root, np.float32))
+                best, _ = index.topk(subs, np.ascontiguousarray(sub_root, np.float32), bones, use_bones, k)
+                found = best >= 0
+                best = np.where(found, best, 0)
                 frames = np.repeat(suspect, k)
                 cand = best.reshape(-1)
                 shifts = (m.joints[frames, params.root_joint, :] - pool_root[cand]) if root else None
                 fine = fit_error_pairs(m, frames, pool_sk[cand], pool_mask[cand], distance=params.distance,
                                        max_points=params.fit_points, shifts=shifts).reshape(len(suspect), k)
-                fine = np.nan_to_num(fine, nan=np.inf)
+                fine = np.where(found, np.nan_to_num(fine, nan=np.inf), np.inf)
                 pick = np.argmin(fine, axis=1)
                 best_err = fine[np.arange(len(suspect)), pick]
                 best_pool = best[np.arange(len(suspect)), pick]

@@ -1,0 +1,136 @@
+"""The faster kernels of the session-scale build give what the straightforward ones gave (issue 16).
+
+* the pruned exemplar search picks the same best exemplars as a full coarse grid;
+* the frame solver of Embedded Deformation solves the normal equations as scipy does, Newton
+  matrices that are not positive definite included, and says so for a singular one;
+* the block coder of the viewer package writes the bytes the frame-at-a-time functions write.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+from kinegraph.motion import fitting
+from kinegraph.motion.params import preset
+
+
+@pytest.fixture(scope="module")
+def prepared():
+    from kinegraph.motion.pipeline import _prepare
+    from kinegraph.motion.workloads import paper4
+
+    return _prepare(paper4(frames=300, points_per_frame=3000, cache=False), 30.0)
+
+
+def _pool(motions):
+    sk = np.concatenate([m.joints[m.valid] for m in motions]).astype(np.float32)
+    mask = np.concatenate([fitting._joint_mask(m)[m.valid] for m in motions])
+    return sk, mask
+
+
+@pytest.mark.parametrize("distance,align", [("bone", "raw"), ("joint", "raw"), ("bone", "root")])
+def test_pruned_exemplar_search_picks_what_the_full_grid_picks(prepared, distance, align):
+    sk, mask = _pool(prepared)
+    mask = mask.copy()
+    mask[::7, 11] = False  # some exemplars miss a joint: they must not share a leader with full ones
+    use_bones = distance == "bone"
+    bones = np.asarray(fitting.KINECT_V1_BONES, np.int64) if use_bones else np.zeros((0, 2), np.int64)
+    rng = np.random.default_rng(3)
+    m = prepared[1]
+    frames = np.flatnonzero(m.valid)[::9]
+    subs = fitting._coarse_subsets(m, frames, 64, rng)
+    if align == "root":
+        sub_shift = np.ascontiguousarray(m.joints[frames, 0, :], np.float32)
+        skel_shift = np.ascontiguousarray(sk[:, 0, :], np.float32)
+    else:
+        sub_shift = np.zeros((len(frames), 3), np.float32)
+        skel_shift = np.zeros((len(sk), 3), np.float32)
+    grid = np.nan_to_num(fitting._fit_grid_kernel(subs, sub_shift, sk, mask, skel_shift, bones, use_bones), nan=np.inf)
+    k = 8
+    index = fitting._ExemplarIndex(sk, mask, skel_shift)
+    assert len(index.leaders) < len(sk) / 2, "poses a few centimetres apart share a leader"
+    best, vals = index.topk(subs, sub_shift, bones, use_bones, k)
+    ref = np.sort(grid, axis=1)[:, :k]
+    np.testing.assert_array_equal(vals, ref)
+    np.testing.assert_array_equal(np.take_along_axis(grid, best, axis=1), vals)
+
+
+def test_frame_solver_matches_a_direct_sparse_solve(prepared):
+    from kinegraph.motion import deform
+
+    m = prepared[0]
+    f = int(np.flatnonzero(m.valid)[40])
+    caught = []
+    real = deform._SPDSolver.solve
+
+    def spy(self, blocks, lam, b):
+        x = real(self, blocks, lam, b)
+        caught.append((self, blocks.copy(), lam, b.copy(), x))
+        return x
+
+    deform._SPDSolver.solve = spy
+    try:
+        deform.deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + 6], preset("default").deform, mask=m.joint_conf[f] > 0)
+    finally:
+        deform._SPDSolver.solve = real
+    assert caught
+    for solver, blocks, lam, b, x in caught:
+        n = solver.n
+        N = n // 12
+        bi = (12 * np.arange(N))[:, None, None] + np.arange(9)[None, :, None] + np.zeros((1, 1, 9), np.int64)
+        B = sp.csr_matrix((blocks.ravel(), (bi.ravel(), bi.transpose(0, 2, 1).ravel())), shape=(n, n))
+        lin = sp.csc_matrix((solver.base, solver.Ai, solver.Ap), shape=(n, n))  # A_lin, in the solver's order
+        inv = np.argsort(solver.perm)
+        A = lin[inv][:, inv] + B + lam * sp.identity(n)
+        ref = spsolve(A.tocsc(), b)
+        assert np.abs(x - ref).max() <= 1e-9 * max(1.0, np.abs(ref).max())
+        # an indefinite matrix (a Newton step far from the minimum) is solved too, without pivoting
+        flip = blocks.copy()
+        flip[:, 0, 0] = -3.0 * np.abs(flip[:, 0, 0]) - 1.0
+        xi = solver.solve(flip, lam, b)
+        Bi = sp.csr_matrix((flip.ravel(), (bi.ravel(), bi.transpose(0, 2, 1).ravel())), shape=(n, n))
+        Ai = (lin[inv][:, inv] + Bi + lam * sp.identity(n)).tocsc()
+        assert np.abs(Ai @ xi - b).max() <= 1e-8 * max(1.0, np.abs(b).max())
+    # a singular matrix: RuntimeError, as SuperLU raised (embedded_deform damps more and retries)
+    solver = caught[0][0]
+    zero = sp.csr_matrix((solver.n, solver.n))
+    empty = deform._SPDSolver(zero + sp.identity(solver.n, format="csr") * 0.0, bi, bi.transpose(0, 2, 1))
+    with pytest.raises(RuntimeError, match="singular"):
+        empty.solve(np.zeros_like(caught[0][1]), 0.0, np.ones(solver.n))
+
+
+def _reference_frame(pts):
+    from kinegraph.viewer_package import dequantise, morton_codes, morton_order, quantise_frame, varint_encode
+
+    q, lo, ext = quantise_frame(pts, 8)
+    order = morton_order(q)
+    codes = morton_codes(q)[order]
+    data = varint_encode(np.diff(codes, prepend=np.uint32(0)))
+    err = float(np.abs(dequantise(q, lo, ext, 8) - pts).max()) if len(pts) else None
+    return lo, ext, order, data, err
+
+
+def test_block_coder_writes_the_bytes_of_the_frame_functions(prepared):
+    from kinegraph.viewer_package import _code_frames_kernel
+
+    rng = np.random.default_rng(5)
+    m = prepared[2]
+    frames = [np.asarray(m.cloud(f), np.float32) for f in range(0, 60, 7)]
+    frames += [np.zeros((0, 3), np.float32), np.array([[0.1, -0.2, 2.5]], np.float32),  # empty, one point
+               np.repeat(np.array([[0.3, 0.3, 2.0]], np.float32), 50, axis=0),  # a flat box (zero extent)
+               (rng.normal(size=(3000, 3)) * [0.3, 0.8, 0.2] + [0, 0, 2.5]).astype(np.float32)]
+    off = np.concatenate([[0], np.cumsum([len(f) for f in frames])]).astype(np.int64)
+    boxes, buf, nbytes, order, errs = _code_frames_kernel(np.concatenate(frames), off)
+    for i, pts in enumerate(frames):
+        lo, ext, ref_order, ref_data, ref_err = _reference_frame(pts)
+        np.testing.assert_array_equal(boxes[i, 0], lo)
+        np.testing.assert_array_equal(boxes[i, 1], ext)
+        assert bytes(buf[4 * off[i] : 4 * off[i] + nbytes[i]]) == ref_data
+        np.testing.assert_array_equal(order[off[i] : off[i + 1]] - off[i], ref_order)
+        if ref_err is None:
+            assert np.isnan(errs[i])
+        else:
+            assert float(np.float32(errs[i])) == ref_err
