@@ -1,9 +1,12 @@
 // kinegraph viewer service worker: once an animation has been seen, it plays again offline.
 //
-// The app files are cached at install; the page caches the share's metadata, manifest and
-// blocks itself as it loads them (cache "kinegraph-data-v1"). Here: package blocks (versioned
-// URLs) come from the cache first; everything else goes to the network first and falls back to
-// the cache when there is none.
+// It is the only owner of the cache. The app files are cached at install (APP_FILES: every file
+// the viewer ships); what a visit loads goes to the data cache ("kinegraph-data-v1") as it passes
+// through here: the page itself, the share's metadata, the manifest, the package blocks. Package
+// blocks (versioned URLs, never changed) come from the cache first; the rest goes to the network
+// first and falls back to the cache without one (such an answer carries `x-kinegraph-cache: hit`).
+// A share that is gone (404 or 410) is forgotten. What the page fetched before this worker
+// controlled it (the first visit) the page hands over with a 'keep' message (src/offline.js).
 
 const APP_CACHE = 'kinegraph-app-v1';
 const DATA_CACHE = 'kinegraph-data-v1';
@@ -15,7 +18,21 @@ const APP_FILES = [
 	'icons/icon-512.png',
 	'icons/icon-512-maskable.png',
 	'src/app.js',
+	'src/block-decoder.js',
+	'src/block-loader.js',
+	'src/block-order.js',
+	'src/codec.js',
+	'src/frame-stats.js',
+	'src/graph-player.js',
+	'src/kiosk.js',
+	'src/min-heap.js',
+	'src/motion-buttons.js',
+	'src/offline.js',
+	'src/playback-model.js',
 	'src/player.js',
+	'src/scanner-panel.js',
+	'src/viewer-handle.js',
+	'src/viewer-package.js',
 	'src/cloud-view.js',
 	'src/body-figure.js',
 	'src/follow.js',
@@ -48,36 +65,101 @@ function isBlock( url ) {
 
 }
 
-async function networkFirst( request ) {
+// cache writes may fail (private mode, quota): playing still works, only offline replay does not
+async function keepCopy( url, response ) {
 
 	try {
 
-		const res = await fetch( request );
-		if ( res.ok && request.mode === 'navigate' ) {
+		const c = await caches.open( DATA_CACHE );
+		await c.put( url, response );
 
-			const c = await caches.open( DATA_CACHE );
-			await c.put( request.url, res.clone() );
+	} catch { /* not kept */ }
+
+}
+
+// a share answered 404 or 410 is gone: its copies (metadata, manifest, blocks, the page) go too
+async function forgetShare( url ) {
+
+	const m = /\/api\/v1\/public\/([^/?]+)/.exec( url.pathname );
+	if ( ! m ) return;
+	try {
+
+		const c = await caches.open( DATA_CACHE );
+		for ( const req of await c.keys() ) {
+
+			if ( req.url.includes( `/public/${ m[ 1 ] }` ) || req.url.endsWith( `/v/${ decodeURIComponent( m[ 1 ] ) }` ) ) await c.delete( req );
 
 		}
 
-		return res;
+	} catch { /* nothing cached */ }
+
+}
+
+// the cached answer, marked so the page knows it plays a copy
+function marked( hit ) {
+
+	const headers = new Headers( hit.headers );
+	headers.set( 'x-kinegraph-cache', 'hit' );
+	return new Response( hit.body, { status: hit.status, statusText: hit.statusText, headers } );
+
+}
+
+async function networkFirst( request, keep ) {
+
+	let res;
+	try {
+
+		res = await fetch( request );
 
 	} catch ( err ) {
 
 		const hit = await caches.match( request.url, { ignoreVary: true } );
-		if ( hit ) return hit;
+		if ( hit ) return marked( hit );
 		throw err;
 
 	}
+
+	if ( res.ok && keep ) await keepCopy( request.url, res.clone() );
+	else if ( res.status === 404 || res.status === 410 ) await forgetShare( new URL( request.url ) );
+	return res;
 
 }
 
 async function cacheFirst( request ) {
 
 	const hit = await caches.match( request.url, { ignoreVary: true } );
-	return hit || fetch( request );
+	if ( hit ) return hit;
+	const res = await fetch( request );
+	if ( res.ok ) await keepCopy( request.url, res.clone() );
+	return res;
 
 }
+
+// the page's 'keep' message: URLs it fetched before this worker controlled it; answers { ok }
+async function keepAll( urls ) {
+
+	const c = await caches.open( DATA_CACHE );
+	for ( const u of urls ) {
+
+		if ( await c.match( u, { ignoreVary: true } ) ) continue;
+		const res = await fetch( u, { cache: 'force-cache' } ); // usually still in the HTTP cache
+		if ( ! res.ok ) return false;
+		await c.put( u, res );
+
+	}
+
+	return true;
+
+}
+
+self.addEventListener( 'message', ( event ) => {
+
+	const d = event.data;
+	if ( ! d || d.type !== 'keep' || ! event.ports[ 0 ] ) return;
+	const port = event.ports[ 0 ];
+	event.waitUntil( keepAll( d.urls ).catch( () => false ).then( ( ok ) => port.postMessage( { ok } ) ) );
+
+} );
 
 async function staleWhileRevalidate( request ) {
 
@@ -110,9 +192,13 @@ self.addEventListener( 'fetch', ( event ) => {
 
 		event.respondWith( cacheFirst( request ) );
 
-	} else if ( request.mode === 'navigate' || url.pathname.startsWith( '/api/' ) ) {
+	} else if ( request.mode === 'navigate' || url.pathname.startsWith( '/api/v1/public/' ) ) {
 
-		event.respondWith( networkFirst( request ) );
+		event.respondWith( networkFirst( request, true ) ); // the page and its share: kept for offline replay
+
+	} else if ( url.pathname.startsWith( '/api/' ) ) {
+
+		event.respondWith( networkFirst( request, false ) );
 
 	} else if ( url.pathname.startsWith( new URL( './', self.location ).pathname ) ) {
 

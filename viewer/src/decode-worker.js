@@ -5,7 +5,7 @@
 // { id, manifest (first message only), index, buffer (transferred) }; out: { id, buffer,
 // positions, colors } with every array transferred back, or { id, error }.
 
-import { decodeBlock } from './player.js';
+import { decodeBlock } from './codec.js';
 
 let manifest = null;
 

@@ -1,4 +1,4 @@
-// The JavaScript playback model and player (viewer/src/player.js) against the Python reference
+// The JavaScript playback model and player (viewer/src/playback-model.js, graph-player.js) against the Python reference
 // (backend/kinegraph/motion/playback.py) on the golden cases tests/golden/playback_cases.json
 // (real builds and a hand-made graph; made by tests/golden/make_playback_cases.py). Waits are
 // whole numbers of steps and compared exactly; world matrices to 1e-9.
@@ -7,7 +7,8 @@ import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { REPO } from './fixture.mjs';
-import { FORMAT, GraphPlayer, ViewerPackage, modelFromManifest, requestWaits } from '../../../viewer/src/player.js';
+import { FORMAT, GraphPlayer, ViewerPackage, modelFromManifest } from '../../../viewer/src/player.js';
+import { requestWaits } from './playback-helpers.mjs';
 
 const GOLDEN = JSON.parse( readFileSync( join( REPO, 'tests', 'golden', 'playback_cases.json' ), 'utf8' ) );
 const inf = ( v ) => ( v === null ? Infinity : v ); // the JSON's null is "never"

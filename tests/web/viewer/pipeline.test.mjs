@@ -4,7 +4,8 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { makeFixture, folderFetch } from './fixture.mjs';
-import { loadPackage, GraphPlayer, FORMAT, requestWaits, median } from '../../../viewer/src/player.js';
+import { loadPackage, GraphPlayer, FORMAT } from '../../../viewer/src/player.js';
+import { requestWaits, median } from './playback-helpers.mjs';
 
 let fx;
 let pkg;

@@ -1,10 +1,12 @@
-// Node unit tests of viewer/src/player.js on a package made by the Python encoder (decoding, the
-// /2 playback rules on its graph, drawing references), and of the manifest formats it reads.
+// Node unit tests of the viewer's player modules (viewer/src/player.js and what it re-exports) on
+// a package made by the Python encoder (decoding, the /2 playback rules on its graph, drawing
+// references), and of the manifest formats it reads.
 // The rules themselves are checked against the Python reference in golden.test.mjs.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { makeFixture, folderFetch } from './fixture.mjs';
-import { loadPackage, GraphPlayer, ViewerPackage, FORMAT, requestWaits, median, decodeBlock, modelFromManifest } from '../../../viewer/src/player.js';
+import { loadPackage, GraphPlayer, ViewerPackage, FORMAT, decodeBlock, modelFromManifest } from '../../../viewer/src/player.js';
+import { requestWaits, median, readPoint } from './playback-helpers.mjs';
 
 let fx;
 let pkg;
@@ -67,7 +69,7 @@ test( 'decoder reads what the Python encoder wrote (positions within float32, jo
 	assert.ok( fx.truth.samples.length > 20 );
 	for ( const s of fx.truth.samples ) {
 
-		pkg.readPoint( s.block, s.local, s.i, out );
+		readPoint( pkg, s.block, s.local, s.i, out );
 		for ( let k = 0; k < 3; k ++ ) assert.ok( Math.abs( out[ k ] - s.xyz[ k ] ) < 1e-5, `block ${ s.block } frame ${ s.local } point ${ s.i }: ${ out } vs ${ s.xyz }` );
 		const j = pkg.blocks[ s.block ].joints;
 		const o = s.local * pkg.jointCount * 3;

@@ -346,7 +346,8 @@ test( 'after one visit the animation plays again with the network cut (service w
 		await playing( page );
 		await page.waitForFunction( () => globalThis.kinegraph.state.loadedMs !== null, null, { timeout: 20000 } );
 		await page.evaluate( () => navigator.serviceWorker.ready );
-		await page.waitForTimeout( 300 ); // the page's own copy of itself is written in the background
+		// the service worker holds all that this visit loaded (what came before it controlled the page, handed over)
+		await page.waitForFunction( () => globalThis.kinegraph.state.offlineReady === true, null, { timeout: 20000 } );
 		await context.setOffline( true );
 		// the page says it is offline and keeps playing what it has
 		await page.waitForFunction( () => ! document.getElementById( 'banner' ).hidden );

@@ -1,0 +1,201 @@
+// A viewer package held in the page: the manifest's frame lookup tables and the blocks that are
+// resident, with the memory they take (a streamed package evicts blocks and fetches them again,
+// block-loader.js). Nothing here allocates per frame: frame lookups read typed arrays made once.
+
+import { parseManifest, blockBytes, sectionView, decodeBlock } from './codec.js';
+
+/**
+ * A decoded package: the manifest plus typed-array views of the blocks that have arrived.
+ *
+ * Frame lookup tables are built once from the manifest; `setBlock` makes the views of one block.
+ */
+export class ViewerPackage {
+
+	constructor( manifest ) {
+
+		this.manifest = parseManifest( manifest );
+		const m = this.manifest;
+		this.fps = m.fps;
+		this.bits = m.quantisation.position_bits;
+		this.jointCount = m.joint_names.length;
+		this.motionIndex = new Map( m.motions.map( ( mo, i ) => [ mo.id, i ] ) );
+		this.blocks = m.blocks.map( () => null );
+		this.loadedCount = 0;
+		this.maxPointsPerFrame = 0;
+		// memory the resident blocks hold (their bytes and any arrays decoded from them), and
+		// which blocks have arrived at least once (a streamed package evicts and fetches again)
+		this.blockMemory = new Float64Array( m.blocks.length );
+		this.lastMemory = new Float64Array( m.blocks.length ); // what each block took when last here
+		this.residentBytes = 0;
+		this.seen = new Uint8Array( m.blocks.length );
+		this.seenCount = 0;
+		this._wakers = [];
+		this.closed = false;
+
+		// per motion: block index and local frame index of every stored frame (-1: not in the package)
+		this.frameBlock = m.motions.map( ( mo ) => new Int32Array( mo.frames ).fill( - 1 ) );
+		this.frameLocal = m.motions.map( ( mo ) => new Int32Array( mo.frames ).fill( - 1 ) );
+		this.spliceBlock = new Int32Array( ( m.splices || [] ).length ).fill( - 1 );
+		m.blocks.forEach( ( b, bi ) => {
+
+			const h = b.holds;
+			if ( h.kind === 'motion' ) {
+
+				const mi = this.motionIndex.get( h.motion );
+				for ( let k = 0; k < h.count; k ++ ) {
+
+					this.frameBlock[ mi ][ h.first + k ] = bi;
+					this.frameLocal[ mi ][ h.first + k ] = k;
+
+				}
+
+			} else if ( h.kind === 'splice' ) {
+
+				this.spliceBlock[ h.splice ] = bi;
+
+			}
+
+		} );
+
+	}
+
+	/**
+	 * Make the views of block `index` from its bytes (ArrayBuffer or Uint8Array).
+	 *
+	 * `decoded` ({ positions, colors } from `decodeBlock` of the same bytes, e.g. made in a Web
+	 * Worker) skips decoding here; without it the block is decoded on this thread.
+	 */
+	setBlock( index, data, decoded = null ) {
+
+		const info = this.manifest.blocks[ index ];
+		const buf = blockBytes( info, data );
+		const view = sectionView( info, buf );
+		const block = {
+			index,
+			info,
+			frames: info.frames,
+			points: info.points,
+			bytes: buf,
+			boxes: view( Float32Array, 'boxes' ), // (frames, 2, 3): min xyz, extent xyz
+			offsets: view( Uint32Array, 'offsets' ), // (frames + 1): first point of each frame
+			joints: view( Float32Array, 'joints' ), // (frames, J, 3) metres
+			positions: null, // (points, 3) Uint8Array or Uint16Array of quantised coordinates
+			colors: view( Uint8Array, 'colors' ), // (points, 3) or null
+		};
+		const d = decoded || decodeBlock( this.manifest, index, buf );
+		block.positions = d.positions;
+		block.colors = d.colors;
+
+		for ( let f = 0; f < block.frames; f ++ ) {
+
+			const n = block.offsets[ f + 1 ] - block.offsets[ f ];
+			if ( n > this.maxPointsPerFrame ) this.maxPointsPerFrame = n;
+
+		}
+
+		if ( this.blocks[ index ] !== null ) this.dropBlock( index );
+		this.loadedCount ++;
+		this.blocks[ index ] = block;
+		let held = buf.byteLength;
+		if ( block.positions && block.positions.buffer !== buf.buffer ) held += block.positions.byteLength;
+		if ( block.colors && block.colors.buffer !== buf.buffer ) held += block.colors.byteLength;
+		this.blockMemory[ index ] = held;
+		this.lastMemory[ index ] = held;
+		this.residentBytes += held;
+		if ( ! this.seen[ index ] ) {
+
+			this.seen[ index ] = 1;
+			this.seenCount ++;
+
+		}
+
+		return block;
+
+	}
+
+	/** Forget block `index` (a streamed package evicts blocks far from the figure; fetched again when needed). */
+	dropBlock( index ) {
+
+		if ( this.blocks[ index ] === null ) return;
+		this.blocks[ index ] = null;
+		this.loadedCount --;
+		this.residentBytes -= this.blockMemory[ index ];
+		this.blockMemory[ index ] = 0;
+
+	}
+
+	/** Wake a streaming loader waiting for the figure to need something else (`loadPackage` with `order`). */
+	wake() {
+
+		const w = this._wakers;
+		this._wakers = [];
+		for ( const f of w ) f();
+
+	}
+
+	/** Stop a streaming loader (its workers end once their fetches are done). */
+	close() {
+
+		this.closed = true;
+		this.wake();
+
+	}
+
+	_sleep() {
+
+		return new Promise( ( resolve ) => this._wakers.push( resolve ) );
+
+	}
+
+	/** Block indices of motion `mi` in frame order (cached). */
+	motionBlocks( mi ) {
+
+		if ( ! this._motionBlocks ) {
+
+			this._motionBlocks = this.manifest.motions.map( () => [] );
+			this.manifest.blocks.forEach( ( b, bi ) => {
+
+				if ( b.holds.kind === 'motion' ) this._motionBlocks[ this.motionIndex.get( b.holds.motion ) ].push( bi );
+
+			} );
+			for ( const list of this._motionBlocks ) list.sort( ( a, b ) => this.manifest.blocks[ a ].holds.first - this.manifest.blocks[ b ].holds.first );
+
+		}
+
+		return this._motionBlocks[ mi ];
+
+	}
+
+	hasBlock( index ) {
+
+		return index >= 0 && this.blocks[ index ] !== null;
+
+	}
+
+	/** True when every block of motion `mi` (loop and landing frames) has arrived. */
+	motionReady( mi ) {
+
+		const id = this.manifest.motions[ mi ].id;
+		return this.manifest.blocks.every( ( b, bi ) => b.holds.kind !== 'motion' || b.holds.motion !== id || this.blocks[ bi ] !== null );
+
+	}
+
+	/** True when splice `si` can be shown: its block and, without its own clouds, the frames it replaces. */
+	spliceReady( si ) {
+
+		const sp = this.manifest.splices[ si ];
+		if ( ! this.hasBlock( this.spliceBlock[ si ] ) ) return false;
+		if ( sp.has_cloud ) return true;
+		return sp.replaced.every( ( [ id, f ] ) => this.hasBlock( this.frameBlock[ this.motionIndex.get( id ) ][ f ] ) );
+
+	}
+
+	/** True when transition `ti` can be played: its splice and its target's frames are here. */
+	transitionReady( ti ) {
+
+		const t = this.manifest.transitions[ ti ];
+		return ( t.splice === null || t.splice === undefined || this.spliceReady( t.splice ) ) && this.motionReady( this.motionIndex.get( t.to ) );
+
+	}
+
+}
