@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from datetime import timedelta
 
-from factories import auth, new_token, open_capture
+from factories import auth, new_token, open_capture, refused
 
 
 def _beat(client, tok, state="idle", **info):
@@ -52,12 +52,12 @@ def test_undelivered_commands_come_again_and_other_agents_cannot_report_them(cli
         s.commit()
     assert [c["id"] for c in _beat(client, tok)["commands"]] == [cid]
     r = client.post(f"/api/v1/agents/commands/{cid}/result", json={"status": "done"}, headers=auth(other))
-    assert r.status_code == 404
+    refused(r, 404, "no command", cid)
 
 
 def test_start_needs_a_name_and_agents_cannot_command(client):
     tok = new_token(client, "agent")
     aid = _beat(client, tok)["agent_id"]
-    assert client.post(f"/api/v1/agents/{aid}/commands", json={"action": "start"}, headers=auth()).status_code == 422
-    assert client.post(f"/api/v1/agents/{aid}/commands", json={"action": "stop"}, headers=auth(tok)).status_code == 403
-    assert client.get("/api/v1/agents", headers=auth(tok)).status_code == 403
+    refused(client.post(f"/api/v1/agents/{aid}/commands", json={"action": "start"}, headers=auth()), 422, "name")
+    refused(client.post(f"/api/v1/agents/{aid}/commands", json={"action": "stop"}, headers=auth(tok)), 403, "agent token", "scope")
+    refused(client.get("/api/v1/agents", headers=auth(tok)), 403, "agent token", "scope")

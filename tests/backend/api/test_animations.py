@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from factories import auth, upload_motion
+from factories import auth, refused, upload_motion
 from kinegraph.motion.synthetic import demo_motions as _demo
 
 _DEMO = _demo()
@@ -114,7 +114,7 @@ def test_cancel_a_queued_job_and_cancel_twice_is_409(client):
         s.commit()
     r = client.post(f"/api/v1/jobs/{jid}/cancel", headers=auth())
     assert r.status_code == 200 and r.json()["status"] == "cancelled"
-    assert client.post(f"/api/v1/jobs/{jid}/cancel", headers=auth()).status_code == 409
+    refused(client.post(f"/api/v1/jobs/{jid}/cancel", headers=auth()), 409, "already ended", "cancelled")
     events = client.get(f"/api/v1/jobs/{jid}/events", headers=auth())
     assert events.headers["content-type"].startswith("text/event-stream")
     assert '"status": "cancelled"' in events.text

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import auth, chunk_bytes, make_settings, open_capture, put_chunk, swing, upload_motion
+from factories import auth, chunk_bytes, make_settings, open_capture, put_chunk, refused, swing, upload_motion
 from s3server import S3_ENV, bucket_keys, moto_server, new_bucket
 
 
@@ -92,7 +92,7 @@ def test_capture_build_edit_publish_download_and_delete_on_a_bucket(on_s3, endpo
     settings.blob_presigned_redirects = False
     d = c.get(e["download"], headers=auth())
     assert d.status_code == 200 and d.content == direct.content and d.headers["content-length"] == str(len(d.content))
-    assert c.get(e["download"] + "?file=nope.bvh", headers=auth()).status_code == 404
+    refused(c.get(e["download"] + "?file=nope.bvh", headers=auth()), 404, "nope.bvh")
     assert not (settings.blob_dir).exists() or not any(settings.blob_dir.rglob("*"))  # nothing on local disk
     keys = bucket_keys(endpoint, bucket)
     assert any(k.startswith("site/versions/") for k in keys) and all(k.startswith("site/") for k in keys)

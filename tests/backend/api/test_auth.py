@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from factories import ADMIN, add_version, auth, make_animation, new_token
+from factories import ADMIN, add_version, auth, make_animation, new_token, refused
 
 CAPTURE_ROUTES = {("POST", "/api/v1/captures"), ("GET", "/api/v1/captures/{capture_id}"),
                   ("PUT", "/api/v1/captures/{capture_id}/chunks/{seq}"), ("POST", "/api/v1/captures/{capture_id}/finish"),
@@ -62,7 +62,7 @@ def test_agent_tokens_reach_only_the_capture_routes(sqlite_client, tokens):
 def test_api_tokens_edit_but_do_not_manage_tokens(sqlite_client, tokens):
     h = auth(tokens["api"])
     assert sqlite_client.get("/api/v1/motions", headers=h).status_code == 200
-    assert sqlite_client.post("/api/v1/tokens", json={"name": "x"}, headers=h).status_code == 403
+    refused(sqlite_client.post("/api/v1/tokens", json={"name": "x"}, headers=h), 403, "api token", "scope")
     assert sqlite_client.get("/api/v1/tokens", headers=h).status_code == 403
     r = sqlite_client.patch(f"/api/v1/animations/{tokens['anim']['id']}", json={"name": "renamed"}, headers=h)
     assert r.status_code == 200 and r.json()["name"] == "renamed"
@@ -73,7 +73,7 @@ def test_revoked_account_token_stops_working(sqlite_client):
     me = sqlite_client.get("/api/v1/tokens/me", headers=auth(tok)).json()
     assert me["kind"] == "api" and "token" not in me
     assert sqlite_client.delete(f"/api/v1/tokens/{me['id']}", headers=auth()).status_code == 204
-    assert sqlite_client.get("/api/v1/motions", headers=auth(tok)).status_code == 401
+    refused(sqlite_client.get("/api/v1/motions", headers=auth(tok)), 401, "unknown or revoked token")
     listed = sqlite_client.get("/api/v1/tokens", headers=auth()).json()
     assert all("token" not in t for t in listed) and all(tok not in str(t) for t in listed)
 
@@ -87,12 +87,12 @@ def test_share_token_reads_only_its_own_animation_and_revocation_is_410(sqlite_c
     pub = sqlite_client.get(f"/api/v1/public/{tok}")
     assert pub.status_code == 200 and pub.json()["name"] == "anim"
     assert "secret" not in sqlite_client.get(f"/api/v1/public/{tok}/graph.json").text
-    assert sqlite_client.get(f"/api/v1/animations/{other['id']}/graph", headers=auth(tok)).status_code == 401
-    assert sqlite_client.get(f"/api/v1/public/{tok[:-1]}x").status_code == 404
+    refused(sqlite_client.get(f"/api/v1/animations/{other['id']}/graph", headers=auth(tok)), 401, "unknown or revoked token")
+    refused(sqlite_client.get(f"/api/v1/public/{tok[:-1]}x"), 404, "share")
     assert sqlite_client.delete(f"/api/v1/shares/{tokens['share_obj']['id']}", headers=auth()).status_code == 204
     r = sqlite_client.get(f"/api/v1/public/{tok}")
     assert r.status_code == 410 and "revoked" in r.json()["detail"]
-    assert sqlite_client.get(f"/api/v1/public/{tok}/package/manifest.json").status_code == 410
+    refused(sqlite_client.get(f"/api/v1/public/{tok}/package/manifest.json"), 410, "revoked")
 
 
 def test_share_tokens_are_long_and_distinct(sqlite_client, tokens):

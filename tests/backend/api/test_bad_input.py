@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import auth, chunk_bytes, make_settings, open_capture, put_chunk, sha, swing
+from factories import auth, chunk_bytes, make_settings, open_capture, put_chunk, refused, sha, swing
 
 M = swing(40, cloud=True)
 GOOD = chunk_bytes(M, 0, 20)
@@ -92,39 +92,39 @@ def test_missing_checksum_header_is_422(small_client):
     client, _ = small_client
     cap = open_capture(client)
     r = client.put(f"/api/v1/captures/{cap['id']}/chunks/0", content=GOOD, headers=auth())
-    assert r.status_code == 422
+    refused(r, 422, "x-chunk-sha256")
 
 
-@pytest.mark.parametrize("body", [
-    {"name": "", "fps": 30}, {"name": "x", "fps": 0}, {"name": "x", "fps": 1e9}, {"name": "x", "fps": 30, "joint_set": "smpl"},
-    {"name": "x", "fps": 30, "joint_set": "bvh", "joint_names": []},
-    {"name": "x", "fps": 30, "intrinsics": {"fx": -1, "fy": 1, "cx": 0, "cy": 0, "width": 1, "height": 1}},
+@pytest.mark.parametrize("body, named", [
+    ({"name": "", "fps": 30}, "name"), ({"name": "x", "fps": 0}, "fps"), ({"name": "x", "fps": 1e9}, "fps"),
+    ({"name": "x", "fps": 30, "joint_set": "smpl"}, "smpl"),
+    ({"name": "x", "fps": 30, "joint_set": "bvh", "joint_names": []}, "joint names"),
+    ({"name": "x", "fps": 30, "intrinsics": {"fx": -1, "fy": 1, "cx": 0, "cy": 0, "width": 1, "height": 1}}, "fx"),
 ])
-def test_bad_capture_open_is_422(small_client, body):
+def test_bad_capture_open_is_422(small_client, body, named):
     client, _ = small_client
-    r = client.post("/api/v1/captures", json=body, headers=auth())
-    assert r.status_code == 422, r.text
-    assert r.json()["detail"]
+    refused(client.post("/api/v1/captures", json=body, headers=auth()), 422, named)
 
 
+#: case -> (file name, bytes, what the refusal must name)
 FILES = {
-    "unknown format": ("notes.txt", b"hello, this is not a motion\n" * 20),
-    "a PNG image": ("picture.png", b"\x89PNG\r\n\x1a\n" + b"\x00" * 200),
-    "empty": ("empty.csv", b""),
-    "truncated npz": ("take.npz", GOOD[:300]),
-    "npz of another kind": ("weights.npz", _npz(w=np.zeros((3, 3)))),
-    "csv with NaN": ("P1_1_1_p06.csv", ("0 " + " ".join(["nan"] * 80) + "\n").encode() * 5),
+    "unknown format": ("notes.txt", b"hello, this is not a motion\n" * 20, "notes.txt"),
+    "a PNG image": ("picture.png", b"\x89PNG\r\n\x1a\n" + b"\x00" * 200, "picture.png"),
+    "empty": ("empty.csv", b"", "empty"),
+    "truncated npz": ("take.npz", GOOD[:300], "take.npz"),
+    "npz of another kind": ("weights.npz", _npz(w=np.zeros((3, 3))), "weights.npz"),
+    "csv with NaN": ("P1_1_1_p06.csv", ("0 " + " ".join(["nan"] * 80) + "\n").encode() * 5, "P1_1_1_p06.csv"),
 }
 
 
 @pytest.mark.parametrize("case", list(FILES))
 def test_bad_motion_file_is_refused_and_nothing_is_stored(small_client, case):
     client, settings = small_client
-    name, data = FILES[case]
+    name, data, named = FILES[case]
     before = client.get("/api/v1/motions", headers=auth()).json()["total"]
     r = client.post("/api/v1/motions", files={"file": (name, data, "application/octet-stream")}, headers=auth())
     assert 400 <= r.status_code < 500, r.text
-    assert isinstance(r.json()["detail"], str) and r.json()["detail"]
+    refused(r, r.status_code, named)
     assert client.get("/api/v1/motions", headers=auth()).json()["total"] == before
 
 
@@ -155,4 +155,4 @@ def test_streamed_body_without_length_is_cut_off_at_the_limit(small_client):
 def test_oversized_motion_file_is_413(small_client):
     client, _ = small_client
     r = client.post("/api/v1/motions", files={"file": ("big.npz", b"z" * 2_100_000)}, headers=auth())
-    assert r.status_code == 413
+    refused(r, 413, "limit")

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from factories import auth, chunk_bytes, new_token, open_capture, put_chunk, swing, upload_motion
+from factories import auth, chunk_bytes, new_token, open_capture, put_chunk, refused, swing, upload_motion
 from kinegraph.motion.align import aligned_dist_motion
 from kinegraph.motion.distance import dist_motion
 from kinegraph.motion.synthetic import demo_motions
@@ -121,8 +121,8 @@ def test_capture_preview_shows_the_newest_frame_received(sqlite_client):
     for pt in p["points"]:
         assert np.abs(own - np.array(pt)).max(axis=1).min() < 1e-4  # a point of that frame's cloud
     agent = new_token(client, "agent")
-    assert client.get(f"/api/v1/captures/{cap['id']}/preview", headers=auth(agent)).status_code == 403
-    assert client.get("/api/v1/captures/nope/preview", headers=auth()).status_code == 404
+    refused(client.get(f"/api/v1/captures/{cap['id']}/preview", headers=auth(agent)), 403, "agent token", "scope")
+    refused(client.get("/api/v1/captures/nope/preview", headers=auth()), 404, "capture", "nope")
 
 
 def test_a_renamed_motion_shows_its_new_name_after_the_next_edit(built):

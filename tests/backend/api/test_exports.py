@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import Deferred, auth, make_settings, swing, upload_motion
+from factories import auth, Deferred, make_settings, refused, swing, upload_motion
 
 
 @pytest.fixture
@@ -69,7 +69,7 @@ def test_bvh_glb_and_ply_exports_download(built):
     assert glb.content[:4] == b"glTF" and glb.headers["content-type"] == "model/gltf-binary"
     sm = c.get(e["download"], params={"file": "Museum-demo-graph.statemachine.json"}, headers=auth()).json()
     assert sm["format"] == "kinegraph.statemachine/1" and {s["name"] for s in sm["states"]} >= {"motion_m1", "motion_m2"}
-    assert c.get(e["download"], params={"file": "../graph.json"}, headers=auth()).status_code == 404
+    refused(c.get(e["download"], params={"file": "../graph.json"}, headers=auth()), 404, "../graph.json")
 
     e = _export(built, {"format": "ply", "route": ["m1", "m2"]})
     z = zipfile.ZipFile(io.BytesIO(c.get(e["download"], headers=auth()).content))
@@ -105,6 +105,6 @@ def test_bad_export_requests_are_4xx_and_queue_nothing(built):
     other = c.post("/api/v1/animations", json={"name": "unbuilt", "motion_ids": [mid]}, headers=auth()).json()
     r = c.post(f"/api/v1/animations/{other['id']}/exports", json={"format": "bvh"}, headers=auth())
     assert r.status_code == 404 and "not been built" in r.json()["detail"]
-    assert c.post(f"/api/v1/animations/{aid}/exports", json={"format": "bvh"}).status_code == 401
-    assert c.get(f"/api/v1/animations/{aid}/exports/nope", headers=auth()).status_code == 404
+    refused(c.post(f"/api/v1/animations/{aid}/exports", json={"format": "bvh"}), 401, "authorization")
+    refused(c.get(f"/api/v1/animations/{aid}/exports/nope", headers=auth()), 404, "no export", "nope")
     assert runner.submitted == []

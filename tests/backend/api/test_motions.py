@@ -6,7 +6,7 @@ import io
 
 import numpy as np
 
-from factories import auth, motion_npz, swing, upload_motion
+from factories import auth, motion_npz, refused, swing, upload_motion
 from tests_data import msrc12_text
 
 
@@ -46,9 +46,9 @@ def test_rename_and_delete(client, settings):
     mid = upload_motion(client, swing(20))["id"]
     r = client.patch(f"/api/v1/motions/{mid}", json={"name": "arm circles"}, headers=auth())
     assert r.status_code == 200 and r.json()["name"] == "arm circles"
-    assert client.patch(f"/api/v1/motions/{mid}", json={"name": ""}, headers=auth()).status_code == 422
+    refused(client.patch(f"/api/v1/motions/{mid}", json={"name": ""}, headers=auth()), 422, "name")
     assert client.delete(f"/api/v1/motions/{mid}", headers=auth()).status_code == 204
-    assert client.get(f"/api/v1/motions/{mid}", headers=auth()).status_code == 404
+    refused(client.get(f"/api/v1/motions/{mid}", headers=auth()), 404, "motion", mid)
     assert not list((settings.blob_dir / "motions").glob("*.npz"))
 
 

@@ -10,7 +10,7 @@ import re
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import ADMIN, auth, make_settings, swing, upload_motion
+from factories import ADMIN, auth, make_settings, refused, swing, upload_motion
 
 METRICS = "metrics-token-0123456789abcdef"
 
@@ -82,9 +82,9 @@ def test_json_logs_carry_request_id_job_id_and_token_name_never_a_secret(app_cli
 
 def test_metrics_need_their_token_and_report_requests_jobs_uploads_queue_and_viewers(app_client, tmp_path):
     c = app_client
-    assert c.get("/metrics").status_code == 401
-    assert c.get("/metrics", headers=auth("wrong-token-0123456789")).status_code == 401
-    assert c.get("/metrics", headers=auth(ADMIN)).status_code == 401  # the admin token is not the metrics token
+    refused(c.get("/metrics"), 401, "metrics")
+    refused(c.get("/metrics", headers=auth("wrong-token-0123456789")), 401, "metrics")
+    refused(c.get("/metrics", headers=auth(ADMIN)), 401, "metrics")  # the admin token is not the metrics token
     from factories import motion_npz
 
     data = motion_npz(swing(90, seed=1))

@@ -7,7 +7,7 @@ import io
 
 from PIL import Image
 
-from factories import add_version, auth, make_animation
+from factories import add_version, auth, make_animation, refused
 
 PKG = {"manifest.json": b'{"format": "kinegraph.viewer/1", "blocks": ["b000.bin"]}', "b000.bin": bytes(range(256)) * 40}
 
@@ -52,8 +52,8 @@ def test_public_animation_and_package_with_etag_gzip_and_cache_control(client):
     assert raw.headers.get("content-encoding") == "gzip" and raw.content == PKG["b000.bin"]  # httpx decodes
     plain = client.get(f"/api/v1/public/{tok}/package/b000.bin", headers={"Accept-Encoding": "identity"})
     assert "content-encoding" not in plain.headers and plain.content == PKG["b000.bin"]
-    assert client.get(f"/api/v1/public/{tok}/package/nope.bin").status_code == 404
-    assert client.get(f"/api/v1/public/{tok}/package/..%2Fgraph.json").status_code == 404
+    refused(client.get(f"/api/v1/public/{tok}/package/nope.bin"), 404, "nope.bin")
+    refused(client.get(f"/api/v1/public/{tok}/package/..%2Fgraph.json"), 404, "graph.json")
     assert gzip.decompress(gzip.compress(b"x")) == b"x"
 
 
@@ -68,12 +68,12 @@ def test_republishing_moves_the_link_to_the_new_version(client):
 def test_unknown_share_is_404_and_revoked_is_410_with_json(client):
     anim, vid, share = _published(client)
     r = client.get("/api/v1/public/AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA")
-    assert r.status_code == 404 and r.json()["detail"]
+    refused(r, 404, "share")
     client.delete(f"/api/v1/shares/{share['id']}", headers=auth())
     for path in ("", "/graph.json", "/package/manifest.json"):
         r = client.get(f"/api/v1/public/{share['token']}{path}")
         assert r.status_code == 410 and "revoked" in r.json()["detail"]
-    assert client.get(share["qr_png_url"], headers=auth()).status_code == 410
+    refused(client.get(share["qr_png_url"], headers=auth()), 410, "revoked")
 
 
 def test_viewer_app_is_served_for_share_paths(client):
@@ -87,4 +87,4 @@ def test_viewer_app_is_served_for_share_paths(client):
     for path in ("/v/..%2Fsecret.txt", "/v/%2e%2e/secret.txt", "/v/../secret.txt", "/..%2Fsecret.txt"):
         assert "topsecret" not in client.get(path).text, path
     assert client.get("/").status_code == 200 and "docs" in client.get("/").text
-    assert client.get("/api/v1/nothing").status_code == 404
+    refused(client.get("/api/v1/nothing"), 404, "/api/v1/nothing")

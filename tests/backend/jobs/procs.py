@@ -110,3 +110,23 @@ def wait_job(get, job_id: str, until: set[str], timeout: float = 60, pred=None) 
             return j
         time.sleep(0.1)
     raise AssertionError(f"job did not reach {until} in {timeout} s: {j}")
+
+
+def start_long_build(c, kinds: tuple[str, ...] = ("arm raise", "squat"), frames: int = 9000,
+                     headers: dict[str, str] | None = None) -> tuple[str, dict]:
+    """Upload long synthetic motions of ``kinds`` through client ``c`` (a server's httpx client or a
+    TestClient, with ``headers`` on each request), make an animation of them and start its build;
+    wait until the build runs past loading. Returns (animation id, the running job)."""
+    from kinegraph.motion.synthetic import synthetic_motion
+
+    from factories import motion_npz
+
+    ids = []
+    for i, k in enumerate(kinds):
+        data = motion_npz(synthetic_motion(k, frames=frames, seed=i))
+        ids.append(c.post("/api/v1/motions", files={"file": (f"{k}.npz", data)}, headers=headers).json()[0]["id"])
+    aid = c.post("/api/v1/animations", json={"name": "a", "motion_ids": ids}, headers=headers).json()["id"]
+    job = c.post(f"/api/v1/animations/{aid}/build", headers=headers).json()
+    running = wait_job(lambda p: c.get(p, headers=headers), job["id"], {"succeeded", "failed"}, timeout=60,
+                       pred=lambda j: j["status"] == "running" and j["stage"] not in ("starting", "loading"))
+    return aid, running

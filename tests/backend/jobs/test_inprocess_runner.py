@@ -6,7 +6,7 @@ import json
 
 from fastapi.testclient import TestClient
 
-from factories import auth, make_settings, upload_motion
+from factories import auth, make_settings, refused, upload_motion
 
 
 def test_build_runs_in_the_pool_and_streams_progress_then_stale_jobs_are_requeued_at_start(tmp_path):
@@ -45,17 +45,12 @@ def test_a_killed_pool_process_is_replaced_and_its_job_runs_again(tmp_path):
     import signal
 
     from kinegraph.app import create_app
-    from kinegraph.motion.synthetic import synthetic_motion
-    from procs import wait_job
+    from procs import start_long_build, wait_job
 
     settings = make_settings(tmp_path, job_lease_seconds=2)
     with TestClient(create_app(settings)) as client:
         get = lambda p: client.get(p, headers=auth())  # noqa: E731
-        ids = [upload_motion(client, synthetic_motion(k, frames=7000, seed=i))["id"] for i, k in enumerate(["arm raise", "squat"])]
-        aid = client.post("/api/v1/animations", json={"name": "a", "motion_ids": ids}, headers=auth()).json()["id"]
-        job = client.post(f"/api/v1/animations/{aid}/build", headers=auth()).json()
-        wait_job(get, job["id"], {"succeeded", "failed"}, timeout=60,
-                 pred=lambda j: j["status"] == "running" and j["stage"] not in ("starting", "loading"))
+        aid, job = start_long_build(client, ("arm raise", "squat"), frames=7000, headers=auth())
         with client.app.state.session_factory() as s:
             from kinegraph.db.models import Job
 
@@ -68,18 +63,13 @@ def test_a_killed_pool_process_is_replaced_and_its_job_runs_again(tmp_path):
 
 def test_cancel_a_running_build_in_the_pool(tmp_path):
     from kinegraph.app import create_app
-    from kinegraph.motion.synthetic import synthetic_motion
-    from procs import wait_job
+    from procs import start_long_build, wait_job
 
     with TestClient(create_app(make_settings(tmp_path))) as client:
         get = lambda p: client.get(p, headers=auth())  # noqa: E731
-        ids = [upload_motion(client, synthetic_motion(k, frames=7000, seed=i))["id"] for i, k in enumerate(["wave", "squat"])]
-        aid = client.post("/api/v1/animations", json={"name": "a", "motion_ids": ids}, headers=auth()).json()["id"]
-        job = client.post(f"/api/v1/animations/{aid}/build", headers=auth()).json()
-        wait_job(get, job["id"], {"succeeded", "failed"}, timeout=60,
-                 pred=lambda j: j["status"] == "running" and j["stage"] not in ("starting", "loading"))
+        aid, job = start_long_build(client, ("wave", "squat"), frames=7000, headers=auth())
         assert client.post(f"/api/v1/jobs/{job['id']}/cancel", headers=auth()).status_code == 200
         done = wait_job(get, job["id"], {"succeeded", "failed", "cancelled"}, timeout=60)
         assert done["status"] == "cancelled", done
         assert done["fraction"] < 0.9  # stopped inside the core's work, not at the end
-        assert client.get(f"/api/v1/animations/{aid}/graph", headers=auth()).status_code == 404
+        refused(client.get(f"/api/v1/animations/{aid}/graph", headers=auth()), 404, "not been built")

@@ -9,30 +9,19 @@ import httpx
 import pytest
 
 from factories import auth
-from procs import env_for, free_port, start_server, wait_job
+from procs import env_for, free_port, start_long_build, start_server, wait_job
 
 pytestmark = pytest.mark.slow
 
 
 def test_build_interrupted_by_a_server_kill_completes_after_restart(tmp_path):
-    from kinegraph.motion.synthetic import synthetic_motion
-
-    from factories import motion_npz
-
     port, env = free_port(), env_for(tmp_path, KINEGRAPH_JOB_LEASE_SECONDS="3")
     base = f"http://127.0.0.1:{port}"
     server = start_server(tmp_path, port, env)
     try:
         with httpx.Client(base_url=base, headers=auth(), timeout=30) as c:
             get = lambda p: c.get(p)  # noqa: E731
-            ids = []
-            for i, k in enumerate(["arm raise", "squat"]):
-                data = motion_npz(synthetic_motion(k, frames=9000, seed=i))
-                ids.append(c.post("/api/v1/motions", files={"file": (f"{k}.npz", data)}).json()[0]["id"])
-            aid = c.post("/api/v1/animations", json={"name": "a", "motion_ids": ids}).json()["id"]
-            job = c.post(f"/api/v1/animations/{aid}/build").json()
-            wait_job(get, job["id"], {"succeeded", "failed"}, timeout=60,
-                     pred=lambda j: j["status"] == "running" and j["stage"] not in ("starting", "loading"))
+            aid, job = start_long_build(c)
             server.kill()
             t0 = time.monotonic()
             server = start_server(tmp_path, port, env)

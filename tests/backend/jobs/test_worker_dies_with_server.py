@@ -17,7 +17,7 @@ import httpx
 import pytest
 
 from factories import auth
-from procs import env_for, free_port, start_server, wait_job
+from procs import env_for, free_port, start_long_build, start_server, wait_job
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")]
 
@@ -56,10 +56,6 @@ def _alive(pid: int) -> bool:
 
 
 def test_kill_9_of_the_server_alone_ends_its_workers_and_the_restarted_server_resumes_the_job(tmp_path):
-    from kinegraph.motion.synthetic import synthetic_motion
-
-    from factories import motion_npz
-
     port, env = free_port(), env_for(tmp_path, KINEGRAPH_JOB_LEASE_SECONDS="3")
     base = f"http://127.0.0.1:{port}"
     server = start_server(tmp_path, port, env)
@@ -67,14 +63,8 @@ def test_kill_9_of_the_server_alone_ends_its_workers_and_the_restarted_server_re
     try:
         with httpx.Client(base_url=base, headers=auth(), timeout=30) as c:
             get = lambda p: c.get(p)  # noqa: E731
-            ids = []
-            for i, k in enumerate(["arm raise", "squat"]):
-                data = motion_npz(synthetic_motion(k, frames=9000, seed=i))
-                ids.append(c.post("/api/v1/motions", files={"file": (f"{k}.npz", data)}).json()[0]["id"])
-            aid = c.post("/api/v1/animations", json={"name": "a", "motion_ids": ids}).json()["id"]
-            job = c.post(f"/api/v1/animations/{aid}/build").json()
-            running = wait_job(get, job["id"], {"succeeded", "failed"}, timeout=60,
-                               pred=lambda j: j["status"] == "running" and j["stage"] not in ("starting", "loading"))
+            aid, running = start_long_build(c)
+            job = running
             assert running["status"] == "running", running
             workers = {pid: cmd for pid, cmd in _children(server.p.pid).items() if "spawn_main" in cmd}
             assert workers, _children(server.p.pid)

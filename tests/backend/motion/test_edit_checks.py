@@ -15,7 +15,7 @@ FRAMES = {"m1": 100, "m2": 80}
     ({"m1": (60, 50)}, None, "start < end"),
     ({"m3": (10, 50)}, None, "unknown motion id"),
     ({"m1": {"start": 10}}, None, "keys"),
-    (None, [{"from": "m1", "to": "m1", "from_frame": 50, "to_frame": 60}], "to itself"),
+    (None, [{"from": "m1", "to": "m1", "from_frame": 50, "to_frame": 51}], "which plays anyway"),
     (None, [{"from": "m1", "to": "m2", "from_frame": 50, "to_frame": 0}], "to_frame in 1..79"),
     (None, [{"from": "m1", "to": "m2", "from_frame": 50}], "lacks"),
     (None, [{"from": "m1", "to": "zz", "from_frame": 50, "to_frame": 3}], "unknown motion id"),
@@ -30,4 +30,5 @@ def test_fractional_frames_are_a_type_error_and_good_edits_pass():
     with pytest.raises(TypeError, match="whole frame number"):
         check_edits(FRAMES, 2, loops={"m1": {"start": 10.5, "end": 50}})
     check_edits(FRAMES, 2, loops={"m1": {"start": 10, "end": 50}, "m2": None},
-                transitions=[{"from": "m1", "to": "m2", "from_frame": 50, "to_frame": 3}])
+                transitions=[{"from": "m1", "to": "m2", "from_frame": 50, "to_frame": 3},
+                             {"from": "m1", "to": "m1", "from_frame": 50, "to_frame": 80}])  # a skip within m1

@@ -65,7 +65,11 @@ def test_graph_json_semantics(result):
         assert t["alignment"] is not None and abs(t["cost_per_joint"] - t["cost"] / 20) < 1e-6
         # inside the ranges the search uses (docs/graph-json.md "Playback")
         (l0, l1), (d0, d1) = g["motions"][a]["analysis"]["leave"], g["motions"][b]["analysis"]["land"]
-        if not t["synthesized"]:
+        if t["skip"]:  # within one motion: lands on toward the exits, no later than the last place to leave
+            assert a == b and not t["synthesized"] and t["bridge"] is None
+            assert l0 <= t["from_frame"] <= l1 and d0 <= t["to_frame"] <= l1
+            assert t["n"] == n and t["cost_per_joint"] <= thr
+        elif not t["synthesized"]:
             assert l0 <= t["from_frame"] <= l1 and d0 <= t["to_frame"] <= d1
             assert t["n"] == n and t["cost_per_joint"] <= thr and t["bridge"] is None
         else:

@@ -374,3 +374,28 @@ def test_routes_go_by_the_first_frame_of_the_motion_asked_for():
     loop_w, frame_w, first = md.tap_waits(0, 1)
     k = [i for i, tp in enumerate(md.taps(0)) if tp == (f, 0)][0]
     assert (first[k], frame_w[k], loop_w[k]) == (0, plan["frame_wait"], plan["wait"])
+
+
+def test_a_skip_within_a_motion_is_planned_taken_and_left_out_of_arrivals():
+    """A's only exit into B leaves at 140, long after A's loop 10..79; a skip of A (40 -> 130)
+    jumps toward it. A tap at 20 is answered through the skip, the Player takes it, plans on
+    where it lands and arrives when the plan said; the skip is no way into A (its routes and the
+    latency's "via" leave it out), and a 'skip' to the next frame is refused."""
+    loops = [E(0, 79, 0, 10, 2), E(1, 59, 1, 30, 2)]
+    exit_, back, skip = E(0, 140, 1, 35, 2), E(1, 50, 0, 20, 2), E(0, 40, 0, 130, 2)
+    without = PlaybackModel([150, 90], loops, [exit_, back])
+    md = PlaybackModel([150, 90], loops, [exit_, back, skip])
+    f = 20
+    slow, fast = without.plan(1, 0, f), md.plan(1, 0, f)
+    assert slow["route"] == [0] and slow["frame_wait"] == exit_.entry - f + exit_.n
+    assert fast["route"] == [2, 0] and fast["transition"] == 2
+    assert fast["frame_wait"] == (skip.entry - f) + skip.span + (exit_.entry - skip.land) + exit_.n < slow["frame_wait"]
+    got = play_request(md, at_tap(md, 0, (f, 0)), 1)
+    # the request is fulfilled when the exit's spliced frames are done (n - 1 after B's first frame)
+    assert (got["first"], got["frame"], got["arrive"]) == (fast["first_wait"], fast["frame_wait"], fast["frame_wait"] + exit_.n - 1)
+    # arriving in A is only from B: the skip starts no route into A, and "via" names no motion
+    assert md.arrive[0] == [1] and md.is_skip(2) and not md.is_skip(0)
+    assert md.latency(30.0)[(0, 1)]["via"] == []
+    assert md.reach().all()
+    with pytest.raises(ValueError, match="a skip must jump"):
+        PlaybackModel([150, 90], loops, [exit_, back, E(0, 40, 0, 41, 2)])

@@ -14,6 +14,7 @@ from kinegraph.motion.io import load_motions
 from kinegraph.motion.loops import find_loop
 from kinegraph.motion.params import preset, with_overrides
 from kinegraph.motion.pipeline import build_graph
+from kinegraph.motion.playback import model_of
 
 KG = ("06-Raise-your-arm", "10-Put-your-hands-on-your-hips-and-lean", "12-Put-your-hands-on-your-hips-and-twist",
       "13-Touch-your-toes", "14-Do-a-forward-lunge", "15-Lift-your-leg", "17-Walk-in-place", "19-Run-in-place",
@@ -115,7 +116,8 @@ def test_kindergator_every_exercise_reaches_every_other(person, graphs, p565):
     after = [x["seam_jerk_after"] for x in _junctions(r)]
     assert all(np.isfinite(after)) and max(after) <= 1.0
     bridges = [t for t in r.transitions if t.synthesized]
-    assert len(bridges) <= 0.1 * len(r.transitions)
+    between = [t for t in r.transitions if t.source != t.target]  # skips stay in their motion: not counted
+    assert len(bridges) <= 0.1 * len(between)
     for t in r.transitions:
         J = int(np.count_nonzero(r.joint_masks[t.source] & r.joint_masks[t.target]))
         if t.cost / J > P.transitions.max_cost_per_joint:
@@ -134,6 +136,32 @@ def test_kindergator_every_exercise_reaches_every_other(person, graphs, p565):
           f"{sum(lp is not None for lp in r.loops)} loops")
 
 
+@pytest.mark.parametrize("person", ["p577", "p565"])
+def test_kindergator_skips_shorten_the_waits_of_their_loops(person, graphs, p565):
+    """Skips (transitions within one motion, graph-json.md "Skips") are found transitions: under
+    the threshold, jumping at least skip_min_gap_s, never bridges; each motion's taps wait less
+    with its skips than without them (the playback model's own waits, to every other motion)."""
+    r = graphs[1] if person == "p577" else build_graph(p565, preset("default"))
+    P = r.params
+    skips = [t for t in r.transitions if t.source == t.target]
+    assert skips, "the default finds skips on the shared sessions"
+    gap = round(P.transitions.skip_min_gap_s * P.fps)
+    for t in skips:
+        J = int(np.count_nonzero(r.joint_masks[t.source]))
+        assert not t.synthesized and t.purpose == "skip" and t.cost / J <= P.transitions.max_cost_per_joint
+        assert abs(t.to_frame - t.from_frame) >= gap and r.loops[t.source] is not None
+    n_frames = [m.n_frames for m in r.motions]
+    with_ = model_of(n_frames, list(r.loops), list(r.transitions), P.splice.n)
+    without = model_of(n_frames, list(r.loops), [t for t in r.transitions if t.source != t.target], P.splice.n)
+    assert (with_.reach() == without.reach()).all()  # skips shorten waits, they join nothing
+    for a in sorted({t.source for t in skips}):
+        def mean_wait(md):
+            w = [md.tap_waits(a, b)[1] for b in range(len(n_frames)) if b != a]
+            return np.mean([np.where(np.isfinite(x), x, 1e4).mean() for x in w])  # a tap that never arrives: very long
+        assert mean_wait(with_) < mean_wait(without), r.ids[a]
+    print(f"\n{person}: {len(skips)} skips in {len({t.source for t in skips})} motions")
+
+
 def test_kindergator_transitions_connect_the_exercises(graphs):
     plain, aligned = graphs
     for r in graphs:
@@ -141,7 +169,9 @@ def test_kindergator_transitions_connect_the_exercises(graphs):
         for t in r.transitions:
             a = r.analysis[t.source]["leave"]
             b = r.analysis[t.target]["land"]
-            if not t.synthesized:
+            if t.source == t.target:  # a skip lands on toward the exits: no later than the last place to leave
+                assert a[0] <= t.from_frame <= a[1] and b[0] <= t.to_frame <= a[1]
+            elif not t.synthesized:
                 assert a[0] <= t.from_frame <= a[1] and b[0] <= t.to_frame <= b[1]
         assert 0 < r.quality["reachability"] <= 1
         assert r.quality["seam_jerk"]["after_median"] < r.quality["seam_jerk"]["before_median"]

@@ -1,4 +1,4 @@
-"""Factory helpers of the API tests: motions, chunks, settings, clients, databases."""
+"""Factory helpers of the backend tests: motions, chunks, settings, clients, databases, refusals."""
 
 from __future__ import annotations
 

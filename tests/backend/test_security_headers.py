@@ -8,14 +8,13 @@ import base64
 import hashlib
 import os
 import re
-from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
 
 from factories import auth, make_settings
+from kgtest import REPO
 
-REPO = Path(__file__).resolve().parents[3]
 
 
 def _sha(script: str) -> str:

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import re
 import string
-from pathlib import Path
 
+from kgtest import REPO
 from kinegraph.messages import CODES, text
 
-BACKEND = Path(__file__).resolve().parents[3] / "backend" / "kinegraph"
+BACKEND = REPO / "backend" / "kinegraph"
 USES = re.compile(r"""(?:code=|\.coded\(|coded\()\s*["']([a-z_.]+)["']""")
 
 

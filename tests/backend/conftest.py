@@ -1,4 +1,7 @@
-"""Fixtures of the API tests: an app on SQLite and on the machine's PostgreSQL, jobs run inline."""
+"""Fixtures of the backend tests: an app on SQLite and on the machine's PostgreSQL, jobs run inline.
+
+Helpers shared by the backend tests (factories, the S3 server, small recordings) are in
+``tests/backend/support/`` (on the path by tests/pytest.ini)."""
 
 from __future__ import annotations
 
