@@ -74,7 +74,8 @@ function checkTransition( draft, t ) {
 
 	}
 
-	if ( t.from === t.to ) throw new Error( 'a transition joins two different motions; use the loop for one motion' );
+	// within one motion a transition is a skip (graph-json.md "Skips"): it must jump, or it is the next frame
+	if ( t.from === t.to && t.to_frame === t.from_frame + 1 ) throw new Error( `a transition within ${ t.from } from frame ${ t.from_frame } to the next frame plays anyway; a skip must jump` );
 	draft.checkFrame( t.from, t.from_frame, 'transition source' );
 	draft.checkFrame( t.to, t.to_frame, 'transition target' );
 	return { from: t.from, to: t.to, from_frame: t.from_frame, to_frame: t.to_frame };

@@ -1,6 +1,7 @@
 // GraphView: the motion graph of the draft drawn with cytoscape (circle layout: every motion's
 // transitions stay readable however many there are between two motions):
-// motions as nodes, loops as self edges, transitions as edges, labelled with their DistMotion
+// motions as nodes, loops as self edges (skips, transitions within one motion, as self edges on the
+// other side), transitions as edges, labelled with their DistMotion
 // cost (metres summed over joints; "new" until the splices are recomputed). Bridges (transitions
 // the builder synthesized, graph.json `synthesized: true`) are dashed, one colour for joins (they
 // connect motions that could not reach one another) and one for shortcuts (they shorten switch
@@ -77,7 +78,8 @@ export class GraphView {
 
 			const built = builtTransition( graph, tr );
 			const kind = built ? bridgeKind( built.edge ) : null;
-			els.push( { data: { id: `t${ i }`, index: i, source: tr.from, target: tr.to, label: built ? built.edge.cost.toFixed( 2 ) : 'new' }, classes: built ? ( kind ? `bridge ${ kind }` : '' ) : 'pending' } );
+			const skip = tr.from === tr.to ? ' skip' : ''; // a jump within one motion (graph-json.md "Skips")
+			els.push( { data: { id: `t${ i }`, index: i, source: tr.from, target: tr.to, label: built ? built.edge.cost.toFixed( 2 ) : 'new' }, classes: ( built ? ( kind ? `bridge ${ kind }` : '' ) : 'pending' ) + skip } );
 
 		} );
 		return els;
@@ -99,6 +101,7 @@ export class GraphView {
 				{ selector: 'node.warn', style: { 'background-color': COLOURS.warn } },
 				{ selector: 'edge', style: { width: 1.2, 'curve-style': 'bezier', 'target-arrow-shape': 'triangle', 'arrow-scale': 0.7, 'line-color': COLOURS.transition, 'target-arrow-color': COLOURS.transition, label: 'data(label)', 'font-size': 10, color: '#9aa3b5', 'text-rotation': 'autorotate' } },
 				{ selector: 'edge.loop', style: { 'line-color': COLOURS.loop, 'target-arrow-color': COLOURS.loop, 'loop-direction': '0deg', 'loop-sweep': '50deg' } },
+				{ selector: 'edge.skip', style: { 'loop-direction': '180deg', 'loop-sweep': '40deg' } },
 				{ selector: 'edge.bridge', style: { width: 2.2, 'line-style': 'dashed', 'line-dash-pattern': [ 7, 4 ], 'z-index': 5 } },
 				{ selector: 'edge.join', style: { 'line-color': COLOURS.join, 'target-arrow-color': COLOURS.join, color: COLOURS.join } },
 				{ selector: 'edge.shortcut', style: { 'line-color': COLOURS.shortcut, 'target-arrow-color': COLOURS.shortcut, color: COLOURS.shortcut } },

@@ -100,8 +100,9 @@ def hand_graph() -> dict:
     m1 loopless start motion (start frame 5; the home rule), m2 a walking loop with an alignment
     (world accumulates each pass), m3 an unspliced loop (n = 0), m4 a dead end (rule 4 cuts
     between its two landings), m5 a loop with an exit after its end (t7) and a landing before its
-    start (t4), m6 loopless with a landing after its only exit (t9: rule 4, then home). t1 and t3
-    are n = 0 transitions, t1 leaves after m2's loop end, t3 lands after m2's loop, t11 ties t2.
+    start (t4) and a skip within it toward that exit (t13), m6 loopless with a landing after its
+    only exit (t9: rule 4, then home). t1 and t3 are n = 0 transitions, t1 leaves after m2's loop
+    end, t3 lands after m2's loop, t11 ties t2.
     """
     motions = [
         {"id": "m1", "name": "start without a loop", "frames": 60, "loop": None},
@@ -125,6 +126,7 @@ def hand_graph() -> dict:
         ("m6", "m5", 41, 40, 1, _turn(-0.3, 0.0, -0.4)),  # 10: m6's only exit
         ("m2", "m4", 40, 10, 2, None),  # 11: the same as 2 (ties go to the lowest index)
         ("m5", "m1", 60, 40, 0, None),  # 12: lands in m1 after its exit
+        ("m5", "m5", 36, 72, 2, None),  # 13: a skip, from m5's loop to just before its late exit t7
     ]
     doc = {"format": "kinegraph.graph/2", "fps": 30.0, "start": {"motion": "m1", "frame": 5}, "motions": motions,
            "transitions": [{"from": a, "to": b, "from_frame": p, "to_frame": q, "n": n, "alignment": al} for a, b, p, q, n, al in T]}
@@ -294,6 +296,9 @@ def scripts_for(md: PlaybackModel, ids: list[str], hand: bool) -> list[dict]:
             # t0 unavailable: the loopless start cannot leave (no way home: rule 4 cuts), a request stays pending
             {"name": "no way home", "reset": None, "unavailable": [0],
              "requests": [{"step": 50, "motion": "m2"}], "steps": 150},
+            # from m5's loop to m3: the skip t13 first (no arrival, the plan goes on), then t7
+            {"name": "a skip on the way", "reset": {"motion": "m5", "frame": 31},
+             "requests": [{"step": 0, "motion": "m3"}, {"step": 120, "motion": "m5"}], "steps": 300},
             # a visitor's request for the loopless m1 (arrive), then home to m2 (no event)
             {"name": "visit the loopless start", "reset": {"motion": "m2", "frame": 30},
              "requests": [{"step": 1, "motion": "m1"}], "steps": 300},

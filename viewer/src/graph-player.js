@@ -256,7 +256,7 @@ export class GraphPlayer {
 			firstFrames: p.firstWait,
 			frameWaitFrames: p.frameWait,
 			transition: p.transition,
-			route: [ md.edgeSource[ p.route[ 0 ] ], ...p.route.map( ( k ) => md.edgeTarget[ k ] ) ],
+			route: [ md.edgeSource[ p.route[ 0 ] ], ...p.route.filter( ( k ) => ! md.isSkip( k ) ).map( ( k ) => md.edgeTarget[ k ] ) ],
 			transitions: p.route,
 		};
 
@@ -432,16 +432,17 @@ export class GraphPlayer {
 		this.standMotion = b;
 		this.standFrame = md.edgeLand[ e ];
 		if ( md.hasLoop[ b ] ) this.lastLooped = b;
-		if ( md.edgeSource[ e ] !== b ) { // the end of a transition
+		if ( e < md.transitionCount ) { // the end of a transition (a skip too: the plan goes on from where it lands)
 
-			if ( this.target === b ) {
+			const arrived = md.arrives( e, b );
+			if ( this.target === b && arrived ) {
 
 				this.target = - 1;
 				this._emit( 'arrive', e );
 
 			}
 
-			if ( this.home === b ) this.home = - 1;
+			if ( this.home === b && arrived ) this.home = - 1;
 			if ( this.target >= 0 || this.home >= 0 ) {
 
 				this._plan();

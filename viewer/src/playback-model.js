@@ -85,7 +85,9 @@ export class PlaybackModel {
 		} );
 		transitions.forEach( ( t, k ) => {
 
-			if ( ! ( t.source >= 0 && t.source < M && t.target >= 0 && t.target < M ) || t.source === t.target ) throw new Error( `transition ${ k } must join two different motions of the graph, got ${ t.source } -> ${ t.target }` );
+			if ( ! ( t.source >= 0 && t.source < M && t.target >= 0 && t.target < M ) ) throw new Error( `transition ${ k } joins motions ${ t.source } -> ${ t.target }, not of the graph` );
+			// within one motion a transition is a skip (graph-json.md "Skips"); to the next frame it would be no edge
+			if ( t.source === t.target && t.toFrame === t.fromFrame + 1 ) throw new Error( `transition ${ k } of motion ${ t.source } goes from frame ${ t.fromFrame } to the next one: a skip must jump` );
 			if ( ! ( t.fromFrame >= 0 && t.fromFrame < this.frames[ t.source ] && t.toFrame >= 0 && t.toFrame < this.frames[ t.target ] ) ) throw new Error( `transition ${ k } frames ${ t.fromFrame } -> ${ t.toFrame } lie outside the motions` );
 			set( k, t.source, t.fromFrame, t.target, t.toFrame, t.n, t.matrix );
 			if ( t.ignored ) this.ignored[ k ] = 1;
@@ -128,6 +130,20 @@ export class PlaybackModel {
 		this.nextOnRoute = [];
 		this.stepsToLoop = []; // steps until b's loop, along that route
 		for ( let b = 0; b < M; b ++ ) this._routes( b );
+
+	}
+
+	/** Whether transition k reaches motion b from another motion (a skip of b stays in b). */
+	arrives( k, b ) {
+
+		return this.edgeTarget[ k ] === b && this.edgeSource[ k ] !== b;
+
+	}
+
+	/** Whether transition k jumps within its motion (a skip, graph-json.md "Skips"). */
+	isSkip( k ) {
+
+		return k >= 0 && k < this.transitionCount && this.edgeSource[ k ] === this.edgeTarget[ k ];
 
 	}
 
@@ -219,6 +235,7 @@ export class PlaybackModel {
 		const heap = new MinHeap();
 		for ( const k of this.transitionsInto[ b ] ) {
 
+			if ( ! this.arrives( k, b ) ) continue; // a skip of b: taken only when already in b
 			g[ k ] = this.edgeHalfWidth[ k ];
 			heap.push( g[ k ], k );
 
@@ -235,7 +252,7 @@ export class PlaybackModel {
 			const x = this.edgeEntry[ i ];
 			for ( const e of this.transitionsInto[ src ] ) {
 
-				if ( this.edgeTarget[ e ] === b || done[ e ] ) continue;
+				if ( this.arrives( e, b ) || done[ e ] ) continue;
 				const v = this.edgeSpan[ e ] + this.wait( src, this.edgeLand[ e ], x ) + d;
 				// every wait is at least one step, so all of e's minimisers are popped before e
 				if ( v < g[ e ] || ( v === g[ e ] && i < next[ e ] ) ) {
@@ -253,7 +270,7 @@ export class PlaybackModel {
 		const loop = new Float64Array( T ).fill( INF );
 		for ( const i of order ) { // a transition's next one was popped before it
 
-			loop[ i ] = this.edgeTarget[ i ] === b ? this.goal( i ) : g[ i ] - g[ next[ i ] ] + loop[ next[ i ] ];
+			loop[ i ] = this.arrives( i, b ) ? this.goal( i ) : g[ i ] - g[ next[ i ] ] + loop[ next[ i ] ];
 
 		}
 
@@ -270,7 +287,7 @@ export class PlaybackModel {
 		for ( let e = u, hops = 0; e >= 0 && hops <= this.transitionCount; e = next[ e ], hops ++ ) {
 
 			if ( ! available( e ) ) return false;
-			if ( this.edgeTarget[ e ] === b ) return true;
+			if ( this.arrives( e, b ) ) return true;
 
 		}
 
@@ -314,7 +331,7 @@ export class PlaybackModel {
 
 		const out = [ k ];
 		const next = this.nextOnRoute[ b ];
-		while ( this.edgeTarget[ out[ out.length - 1 ] ] !== b ) {
+		while ( ! this.arrives( out[ out.length - 1 ], b ) ) {
 
 			const nxt = next[ out[ out.length - 1 ] ];
 			if ( nxt < 0 || out.length > this.transitionCount ) throw new Error( `route to motion ${ b } broken after transition ${ out[ out.length - 1 ] }` );

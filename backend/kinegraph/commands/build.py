@@ -91,14 +91,16 @@ def format_summary(result) -> str:
                 f"{head}  loop {lp.start}..{lp.end} ({lp.length} frames, {lp.length / fps:.2f} s)"
                 f" cost {lp.cost:.3f} m; period {per if per else '-'} frames; seam jerk {_f(q.get('seam_jerk_before'), '.2f')} -> {_f(q.get('seam_jerk_after'), '.2f')}"
             )
-    lines.append(f"transitions: {len(result.transitions)}")
+    ns = sum(1 for t in result.transitions if t.source == t.target)
+    between = len(result.transitions) - ns
+    lines.append(f"transitions: {between} between motions" + (f", {ns} skips within a motion" if ns else ""))
     for k, t in enumerate(result.transitions):
         q = result.transition_quality[k] or {}
         al = ""
         if t.alignment is not None:
             tx, _, tz = t.alignment.translation
             al = f" aligned {t.alignment.angle * 57.2958:+.1f} deg, ({tx:+.2f}, {tz:+.2f}) m"
-        br = f"  bridge ({t.purpose or 'synthesized'}, blend {2 * (t.n or 0) / fps:.2f} s)" if t.synthesized else ""
+        br = f"  bridge ({t.purpose or 'synthesized'}, blend {2 * (t.n or 0) / fps:.2f} s)" if t.synthesized else ("  skip" if t.source == t.target else "")
         lines.append(
             f"  {result.ids[t.source]}:{t.from_frame} -> {result.ids[t.target]}:{t.to_frame}  cost {t.cost:.3f} m"
             f"  seam jerk {_f(q.get('seam_jerk_before'), '.2f')} -> {_f(q.get('seam_jerk_after'), '.2f')}{al}{br}"
@@ -116,7 +118,7 @@ def format_summary(result) -> str:
                      f" worst {_f(qu.get('oneshot_latency_worst_s'), '.2f')} s")
     nb = sum(1 for t in result.transitions if t.synthesized)
     if nb:
-        lines.append(f"  bridges: {nb} of {len(result.transitions)} transitions synthesized ({_f(100 * nb / len(result.transitions), '.0f')} %),"
+        lines.append(f"  bridges: {nb} of {between} transitions between motions synthesized ({_f(100 * nb / max(between, 1), '.0f')} %),"
                      f" seam jerk after splicing at most {_f(sj.get('bridges_after_max'), '.2f')}")
     if len(result.motions) > 1:
         lines.append(f"  reachability: {qu.get('reachability', 0.0) * 100:.0f} % of ordered motion pairs")

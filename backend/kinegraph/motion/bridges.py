@@ -416,7 +416,7 @@ def add_shortcuts(
     tried: set[int] = set()  # loops whose offers lowered nothing
     while total > 1e-9:
         check(cancel, "shortcuts")
-        if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (len(trans) + 1):
+        if sum(1 for t in trans if t.synthesized) + 1 > bp.max_share * (sum(1 for t in trans if t.source != t.target) + 1):
             break
         # the loops missing the targets most offer their best few candidates; of those that save
         # most, a few are tried on the graph, and the one that lowers the total excess most is

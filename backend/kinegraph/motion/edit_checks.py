@@ -54,7 +54,8 @@ def check_edits(
     ------
     ValueError
         Unknown motion id, a frame outside its motion, a loop whose start is not before its end or
-        too short for its splice, a transition from a motion to itself or lacking a field.
+        too short for its splice, a transition within a motion to its next frame (a skip must jump) or
+        lacking a field.
     TypeError
         A frame number that is not a whole number.
     """
@@ -79,10 +80,11 @@ def check_edits(
         for end in ("from", "to"):
             if spec[end] not in frames:
                 raise ValueError(f"transition {j}: unknown motion id {spec[end]!r} in {end!r}; the graph has {known}")
-        if spec["from"] == spec["to"]:
-            raise ValueError(f"transition {j} goes from {spec['from']} to itself; edit the motion's loop instead")
         p = edit_frame("from_frame", spec["from_frame"])
         q1 = edit_frame("to_frame", spec["to_frame"])
+        if spec["from"] == spec["to"] and q1 == p + 1:
+            raise ValueError(f"transition {j} goes from frame {p} of {spec['from']} to the next frame {q1}, which plays anyway; "
+                             "a transition within one motion (a skip) must jump")
         Fa, Fb = int(frames[spec["from"]]), int(frames[spec["to"]])
         if not (0 <= p < Fa) or not (1 <= q1 < Fb):
             raise ValueError(f"transition {j} ({spec['from']} -> {spec['to']}): from_frame must be in 0..{Fa - 1} "

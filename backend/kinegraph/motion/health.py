@@ -105,7 +105,7 @@ def graph_health(ids: list[str], model: PlaybackModel, loops: list[Loop | None],
               to_frame=int(t.to_frame))
     for t in transitions:
         lt = loops[t.target]
-        if lt is not None and t.to_frame > lt.end:
+        if lt is not None and t.to_frame > lt.end and t.source != t.target:  # a skip lands on toward the exits
             warnings.append(
                 f"transition {ids[t.source]} -> {ids[t.target]} lands at frame {t.to_frame}, after {ids[t.target]}'s loop "
                 f"end {lt.end}: the player plays on and cuts back to the loop start"

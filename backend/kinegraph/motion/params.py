@@ -316,6 +316,13 @@ class TransitionParams:
     #: minima; paper: the single cheapest) or "latency" (greedily those that most shorten the wait of a
     #: tap at a random moment of the source's playing for the target, ties by cost)
     select: str = "cost"
+    #: skips: transitions from a motion's loop to a later (or earlier) frame of the same motion
+    #: where the pose matches under ``max_cost_per_joint`` (Kovar et al. 2002 take frame pairs within
+    #: one motion as well), chosen greedily by how much each shortens the waits of the loop's tap
+    #: moments for the other motions; at most this many per motion (paper: 0, none)
+    skips_per_motion: int = 0
+    #: a skip jumps at least this far, seconds (shorter jumps save less than their blend shows)
+    skip_min_gap_s: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -426,6 +433,10 @@ def check_params(p: GraphParams) -> None:
         bad("transitions.min_separation_s", f"must be a finite number >= 0 seconds, got {tp.min_separation_s}")
     if tp.select not in ("cost", "latency"):
         bad("transitions.select", f"must be 'cost' or 'latency', got {tp.select!r}")
+    if not (0 <= tp.skips_per_motion <= 100):
+        bad("transitions.skips_per_motion", f"must be 0..100, got {tp.skips_per_motion}")
+    if not (0 < tp.skip_min_gap_s < math.inf):
+        bad("transitions.skip_min_gap_s", f"must be a finite number > 0 seconds, got {tp.skip_min_gap_s}")
     for name in ("leave_after_loop_s", "land_before_loop_s"):
         v = getattr(tp, name)
         if not (0 <= v < math.inf):
@@ -501,6 +512,10 @@ def _default() -> GraphParams:
             oneshot_land_share=0.5,
             oneshot_leave_share=0.9,
             select="latency",
+            # an exit late in a take (after more repetitions than the loop holds) or a long loop with
+            # one exit: a skip ahead to a matching pose nearer the exits (docs/method.md "Skips")
+            skips_per_motion=4,
+            skip_min_gap_s=0.5,
         ),
         bridges=BridgeParams(enabled=True, blend_s=0.5, latency_median_s=1.0, latency_worst_s=4.0),
         splice=SpliceParams(n=2, kind="cubic"),

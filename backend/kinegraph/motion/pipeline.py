@@ -51,7 +51,7 @@ from kinegraph.motion.playback import PlaybackModel, model_of
 from kinegraph.motion.quality import accel_reference, seam_jerk, switch_latency
 from kinegraph.motion.splice import Splice, junction_ok, make_splice
 from kinegraph.motion.streamed import release_all
-from kinegraph.motion.transitions import Transition, find_transitions, motion_ranges, pair_cost
+from kinegraph.motion.transitions import Transition, drop_idle_skips, find_skips, find_transitions, motion_ranges, pair_cost
 from kinegraph.motion.types import Motion
 
 __all__ = ["Cancelled", "GraphResult", "build_graph", "apply_edits", "FORMAT"]
@@ -184,7 +184,8 @@ class GraphResult:
                 "cost_per_joint": _r(_r(t.cost) / J),  # of the stored cost: the same after a round trip
                 "n": t.half_width(self.params.splice.n),
                 "synthesized": bool(t.synthesized),
-                "bridge": t.purpose or None,
+                "bridge": (t.purpose or None) if t.synthesized else None,
+                "skip": t.skip,
                 "leaves": _where(t.from_frame, self.loops[t.source]),
                 "lands": _where(t.to_frame, self.loops[t.target]),
                 "alignment": t.alignment.to_json() if t.alignment is not None else None,
@@ -309,7 +310,8 @@ class GraphResult:
             sp = splice_at(te["splice"], a, b, al)
             n = int(te["n"]) if te.get("n") is not None else sp.n
             trs.append(Transition(a, b, int(te["from_frame"]), int(te["to_frame"]) - 1, float(te["cost"]), al, n=n,
-                                  synthesized=bool(te.get("synthesized", False)), purpose=str(te.get("bridge") or "")))
+                                  synthesized=bool(te.get("synthesized", False)),
+                                  purpose=str(te.get("bridge") or ("skip" if a == b else ""))))
             tsp.append(sp)
             tq.append(te.get("quality") or {})
         masks = sk["joint_masks"].astype(bool)
@@ -644,8 +646,10 @@ def build_graph(
 
     pj, pv = [m.joints for m in prepared], [m.valid for m in prepared]
     trans = find_transitions(pj, pv, cand, loops, masks, params, progress=tprog, cancel=cancel)
+    trans = find_skips(pj, pv, cand, loops, trans, masks, params, cancel=cancel)
     trans = add_bridges(pj, pv, cand, loops, trans, masks, params, cancel=cancel)
     trans = add_shortcuts(pj, pv, cand, loops, trans, masks, params, cancel=cancel)
+    trans = drop_idle_skips([len(X) for X in pj], loops, trans, params.splice.n)
     report("transitions", 1.0)
     for i, (leave, land) in enumerate(motion_ranges([m.joints for m in prepared], [m.valid for m in prepared], loops, masks,
                                                     params, params.splice.n)):
@@ -798,7 +802,7 @@ def apply_edits(
             if P.bridges.enabled and cost / max(int(np.count_nonzero(mask)), 1) > P.transitions.max_cost_per_joint:
                 nb = bridge_half_width(P)
                 nt = nb if junction_ok(A.valid, p, B.valid, q1, nb) else n
-            t = Transition(a, b, p, q1 - 1, cost, al, n=nt)
+            t = Transition(a, b, p, q1 - 1, cost, al, n=nt, purpose="skip" if a == b else "")
             sp = _transition_splice(motions, t, P)
             new_t.append(t)
             new_tsp.append(sp)

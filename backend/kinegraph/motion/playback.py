@@ -90,8 +90,10 @@ class PlaybackModel:
             if lp is not None and not (lp.source == lp.target == i and 0 <= lp.q1 < lp.p < self.F[i]):
                 raise ValueError(f"loop of motion {i} must go from its end back to its start inside the motion, got {lp}")
         for k, t in enumerate(self.trans):
-            if not (0 <= t.source < self.M and 0 <= t.target < self.M) or t.source == t.target:
-                raise ValueError(f"transition {k} must join two different motions of the graph, got {t.source} -> {t.target}")
+            if not (0 <= t.source < self.M and 0 <= t.target < self.M):
+                raise ValueError(f"transition {k} joins motions {t.source} -> {t.target}, not of the graph")
+            if t.source == t.target and t.q1 == t.p + 1:
+                raise ValueError(f"transition {k} of motion {t.source} goes from frame {t.p} to the next one: a skip must jump")
             if not (0 <= t.p < self.F[t.source] and 0 <= t.q1 < self.F[t.target]):
                 raise ValueError(f"transition {k} frames {t.p} -> {t.q1} lie outside the motions")
         self.out: list[list[int]] = [[] for _ in range(self.M)]
@@ -99,6 +101,8 @@ class PlaybackModel:
         for k, t in enumerate(self.trans):
             self.out[t.source].append(k)
             self.into[t.target].append(k)
+        # transitions that reach a motion from another one (a skip stays in its motion)
+        self.arrive: list[list[int]] = [[k for k in v if self.trans[k].source != m] for m, v in enumerate(self.into)]
         if start is None:
             looped = [i for i in range(self.M) if self.loops[i] is not None]
             start = (looped[0], self.loops[looped[0]].q1) if looped else (0, 0)
@@ -115,6 +119,11 @@ class PlaybackModel:
         self._lw: dict[int, np.ndarray] = {}
         self._tap_grid: dict[int, np.ndarray] = {}
         self._target = np.array([t.target for t in self.trans], dtype=np.int64)
+        self._arrives = {}
+        for b in range(self.M):
+            v = np.zeros(len(self.trans), dtype=bool)
+            v[self.arrive[b]] = True
+            self._arrives[b] = v
         self._out_pos = np.zeros(len(self.trans), dtype=np.int64)
         for v in self.out:
             for pos, k in enumerate(v):
@@ -140,6 +149,10 @@ class PlaybackModel:
 
     def has_loop(self, m: int) -> bool:
         return self.loops[m] is not None
+
+    def is_skip(self, k: int) -> bool:
+        """Whether transition k jumps within its motion (a skip) rather than to another one."""
+        return self.trans[k].source == self.trans[k].target
 
     # ------------------------------------------------------------------ waiting
     def wait(self, m: int, f: int, x: int) -> float:
@@ -210,7 +223,7 @@ class PlaybackModel:
         g = np.full(T, INF)
         nxt = np.full(T, -1, dtype=np.int64)
         heap: list[tuple[float, int]] = []
-        for k in self.into[b]:
+        for k in self.arrive[b]:
             g[k] = float(self.trans[k].n)
             heapq.heappush(heap, (g[k], k))
         done = np.zeros(T, dtype=bool)
@@ -228,7 +241,7 @@ class PlaybackModel:
             nd = self._span[es] + self._land_waits(src)[:, self._out_pos[i]] + d
             ge = g[es]
             # every wait is at least one step, so all of e's minimisers are popped before e
-            better = (self._target[es] != b) & ~done[es] & ((nd < ge) | ((nd == ge) & (i < nxt[es])))
+            better = ~self._arrives[b][es] & ~done[es] & ((nd < ge) | ((nd == ge) & (i < nxt[es])))
             if not better.any():
                 continue
             strict = better & (nd < ge)
@@ -239,7 +252,7 @@ class PlaybackModel:
         loop = np.full(T, INF)
         for i in order:  # a transition's next one was popped before it
             t = self.trans[i]
-            loop[i] = self.goal(i) if t.target == b else g[i] - g[nxt[i]] + loop[nxt[i]]
+            loop[i] = self.goal(i) if self._arrives[b][i] else g[i] - g[nxt[i]] + loop[nxt[i]]
         self._G[b], self._next[b], self._loop[b] = g, nxt, loop
 
     def loop_G(self, b: int) -> np.ndarray:
@@ -279,7 +292,7 @@ class PlaybackModel:
     def route(self, b: int, k: int) -> list[int]:
         """Transitions of the route to b that starts with transition k."""
         out = [k]
-        while self.trans[out[-1]].target != b:
+        while not (self.trans[out[-1]].target == b and self.trans[out[-1]].source != b):
             nxt = self.next_on_route(b, out[-1])
             if nxt < 0 or len(out) > len(self.trans):
                 raise RuntimeError(f"route to motion {b} broken after transition {out[-1]}")
@@ -361,13 +374,13 @@ class PlaybackModel:
                 if ok.any():
                     idx = np.flatnonzero(ok)
                     med_i = int(idx[np.argsort(frame[idx], kind="stable")[(len(idx) - 1) // 2]])
-                    via = [self.trans[k].target for k in self.route(b, int(first[med_i]))[:-1]]
+                    via = [self.trans[k].target for k in self.route(b, int(first[med_i]))[:-1] if not self.is_skip(k)]
                 out[(a, b)] = {
                     "median_s": float(np.median(frame[ok])) / fps if ok.any() else None,
                     "worst_s": float(frame[ok].max()) / fps if ok.any() else None,
                     "loop_median_s": float(np.median(total[ok])) / fps if ok.any() and looped else None,
                     "loop_worst_s": float(total[ok].max()) / fps if ok.any() and looped else None,
-                    "direct": any(self.trans[k].target == b for k in self.out[a]),
+                    "direct": any(self.trans[k].target == b for k in self.out[a]),  # a skip of a stays in a
                     "reachable_share": float(ok.mean()) if len(ok) else 0.0,
                     "via": via,
                 }
@@ -608,11 +621,11 @@ class Player:
         self.standing = (e.target, e.land)
         if self.model.has_loop(e.target):
             self.last_looped = e.target
-        if e.source != e.target:  # the end of a transition
-            if self.target == e.target:
+        if self.edge >= 0:  # the end of a transition (a skip too: the plan goes on from where it lands)
+            if self.target == e.target and e.source != e.target:
                 self.target = -1
                 self.events.append(("arrive", e.target, self.steps))
-            if self.auto == e.target:
+            if self.auto == e.target and e.source != e.target:
                 self.auto = -1
             if self.target >= 0 or self.auto >= 0:
                 self._plan()
