@@ -451,7 +451,7 @@ def find_skips(
     sep = max(1, int(round(tp.min_separation_s * params.fps)))
     ranges = motion_ranges(joints, valid, loops, joint_masks, params, n)
     model = model_of([len(X) for X in joints], loops, trans, n)
-    span = max(2 * n - 1, 0)
+    span = Edge(0, 1, 0, 0, n).span
     added: list[Transition] = []
     for a in range(M):
         check(cancel, "the skip search")
@@ -467,7 +467,7 @@ def find_skips(
             continue
         found, aligns = pair_search(joints[a], valid[a], candidate[a], joints[a], valid[a], candidate[a], rows, cols, params, mask, J,
                                     [Query(n, tp.max_cost_per_joint, rows, cols)])[0]
-        found = sorted(c for c in found if abs(c[2] + 1 - c[1]) >= gap)
+        found = sorted(c for c in found if abs(Transition(a, a, c[1], c[2], c[0]).to_frame - c[1]) >= gap)
         if not found:
             continue
         taps = model.taps(a)
@@ -481,9 +481,9 @@ def find_skips(
         entries = np.array([model.trans[u].entry for u in outs], dtype=np.int64)
         W = []  # per candidate: (targets, taps) waits through it
         for cost, p, q in found:
-            land = q + 1 + n - 1 if n > 0 else q + 1
-            lead = r + model.waits(a, f, p - n + 1)  # (taps,)
-            onward = np.array([model.wait(a, land, int(x)) for x in entries])  # (exits,)
+            e = Edge(a, p, a, Transition(a, a, p, q, cost).to_frame, n)
+            lead = r + model.waits(a, f, e.entry)  # (taps,)
+            onward = np.array([model.wait(a, e.land, int(x)) for x in entries])  # (exits,)
             via = span + np.min(onward[None, :] + G, axis=1)  # (targets,)
             W.append(np.where(np.isfinite(lead[None, :] + via[:, None]), lead[None, :] + via[:, None], big))
         W = np.stack(W)  # (candidates, targets, taps)
