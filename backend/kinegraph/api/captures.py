@@ -1,5 +1,7 @@
 """Captures: the chunked upload of backend/docs/wire-format.md (open, PUT chunks, ask, finish).
 
+The routes; storing a chunk, the gaps and the capture's state moves are ``services.captures``.
+
 Finishing streams the chunks into the motion blob (``services.capture_assembly``): in the request for
 small captures, in a ``finish_capture`` job (``jobs/finish_capture.py``) for large ones.
 """
@@ -12,7 +14,7 @@ from pathlib import Path as PathType
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Header, Path, Query, Request, Response
-from sqlalchemy import select, update
+from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import object_session
 from starlette.concurrency import run_in_threadpool
@@ -20,17 +22,16 @@ from starlette.requests import ClientDisconnect
 
 from fastapi.responses import JSONResponse
 
-from kinegraph.motion.io.chunk_format import parse_chunk
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, not_found
 from kinegraph.api.auth import CurrentUser, Principal, Reader, Uploader
 from kinegraph.services.chunk_cleanup import remove_chunk_files
+from kinegraph.services.captures import gaps, move_capture, store_chunk
 from kinegraph.services.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
-from kinegraph.db.models import Capture, CaptureChunk, Job, new_id
+from kinegraph.db.models import Capture, Job, new_id
 from kinegraph.api.schemas import CaptureCreate, CaptureFinish, CaptureFinished, CaptureFinishing, CapturePublic
 from kinegraph.services.store import motion_key
 from kinegraph.jobs.rows import new_job
 from kinegraph.jobs.status import JobStatus
-from kinegraph.motion.io.budget import decode_budget
 from kinegraph.motion.joints import get_joint_set
 
 router = APIRouter(prefix="/captures", tags=["captures"])
@@ -75,24 +76,6 @@ def public(c: Capture) -> CapturePublic:
         frames=sum(ch.frames for ch in c.chunks), points=sum(ch.points for ch in c.chunks),
         motion_id=c.motion_id, client_capture_id=c.client_capture_id, created_at=c.created_at,
         job_id=job_id, error=error)
-
-
-def gaps(received: list[int], end: int) -> list[tuple[int, int]]:
-    """The numbers in 0..end-1 absent from the sorted ``received``, as inclusive (first, last) ranges.
-
-    Its size grows with the number of gaps, not with the sequence numbers: one chunk numbered
-    9,999 gives one range, never a list of 9,999 numbers.
-    """
-    out, nxt = [], 0
-    for s in received:
-        if s >= end:
-            break
-        if s > nxt:
-            out.append((nxt, s - 1))
-        nxt = max(nxt, s + 1)
-    if nxt < end:
-        out.append((nxt, end - 1))
-    return out
 
 
 def _finish_job(c: Capture) -> Job | None:
@@ -163,14 +146,6 @@ def _check_digest(digest: str, header: str) -> None:
                             f"the chunk was damaged in transit, send it again")
 
 
-def _already_stored(db: DbDep, capture_id: str, seq: int, digest: str) -> bool:
-    """True when these bytes are stored as ``seq``; 409 when other bytes are."""
-    old = db.get(CaptureChunk, (capture_id, seq))
-    if old is not None and old.sha256 != digest:
-        raise ApiError(409, f"a different chunk is already stored as number {seq}")
-    return old is not None
-
-
 @router.put("/{capture_id}/chunks/{seq}", status_code=201, responses={200: {"description": "already stored"},
                                                                       409: {}, 400: {}, 408: {}, 413: {}, 422: {}})
 async def put_chunk(_: Uploader, c: CaptureDep, db: DbDep, blobs: BlobsDep, settings: SettingsDep, request: Request,
@@ -237,23 +212,8 @@ def _store_chunk(c, db, blobs, settings, seq: int, tmp: PathType, size: int, dig
                  x_chunk_sha256: str) -> tuple[bool, dict]:
     """Verify and store one spooled chunk; returns (newly stored, answer)."""
     _check_digest(digest, x_chunk_sha256)
-    answer = {"seq": seq, "sha256": digest, "stored": False}
-    if _already_stored(db, c.id, seq, digest):
-        return False, answer
-    if c.status != "open":
-        raise ApiError(409, f"the capture is {c.status}; open a new capture for more frames")
-    with decode_budget(settings.max_decode_bytes):
-        chunk = parse_chunk(tmp, c.n_joints, settings.max_chunk_frames, settings.max_chunk_points)
-    key = blobs.put_file(f"captures/{c.id}/{seq:07d}-{digest[:16]}.npz", tmp)
-    db.add(CaptureChunk(capture_id=c.id, seq=seq, sha256=digest, frames=chunk.n_frames, points=chunk.n_points,
-                        size_bytes=size, blob_key=key))
-    try:
-        db.commit()
-    except IntegrityError:  # the same number uploaded concurrently
-        db.rollback()
-        _already_stored(db, c.id, seq, digest)
-        return False, answer
-    return True, {**answer, "stored": True}
+    stored = store_chunk(db, blobs, settings, c, seq, tmp, size, digest)
+    return stored, {"seq": seq, "sha256": digest, "stored": stored}
 
 
 def _finished(c: Capture) -> JSONResponse:
@@ -328,10 +288,8 @@ def _finish_inline(c: Capture, last_seq: int, db: DbDep, blobs: BlobsDep, settin
     if settings.synthetic_body_default and not row.points and runner is not None:
         row.synthetic_body = True
         body_job = row.body_job_id = new_job(db, "render_body", None, {"motion_id": mid}).id
-    res = db.execute(update(Capture).where(Capture.id == c.id, Capture.status == c.status,
-                                           Capture.finish_job_id == c.finish_job_id)
-                     .values(status="finished", motion_id=mid, finish_error=None))
-    if res.rowcount != 1:  # finished (or queued) concurrently: keep the other one
+    if not move_capture(db, c.id, (c.status, c.finish_job_id), status="finished", motion_id=mid, finish_error=None):
+        # finished (or queued) concurrently: keep the other one
         db.rollback()
         blobs.delete(done.key)
         db.refresh(c)
@@ -347,10 +305,8 @@ def _finish_inline(c: Capture, last_seq: int, db: DbDep, blobs: BlobsDep, settin
 def _queue_finish(c: Capture, last_seq: int, db: DbDep, runner) -> JSONResponse:
     """Queue the ``finish_capture`` job of a large capture and mark it "finishing" (202)."""
     job = new_job(db, "finish_capture", None, {"capture_id": c.id, "last_seq": last_seq, "motion_id": new_id()})
-    res = db.execute(update(Capture).where(Capture.id == c.id, Capture.status == c.status,
-                                           Capture.finish_job_id == c.finish_job_id)
-                     .values(status="finishing", finish_job_id=job.id, finish_error=None))
-    if res.rowcount != 1:  # another finish got there first: answer as it did
+    if not move_capture(db, c.id, (c.status, c.finish_job_id), status="finishing", finish_job_id=job.id,
+                        finish_error=None):  # another finish got there first: answer as it did
         db.rollback()
         db.refresh(c)
         return _answer(c)

@@ -15,10 +15,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from sqlalchemy import update
-
 from kinegraph.motion.io.chunk_format import ChunkError
 from kinegraph.services.chunk_cleanup import remove_chunk_files
+from kinegraph.services.captures import move_capture
 from kinegraph.services.capture_assembly import assemble_motion, capture_header, chunk_refs, motion_row
 from kinegraph.db.models import Capture, Job, MotionRow
 from kinegraph.services.store import motion_key
@@ -29,9 +28,7 @@ from kinegraph.jobs.status import JobCancelled, JobFailed
 def _reopen(run: Any, capture_id: str, job_id: str, error: str | None) -> None:
     """Put a capture this job was finishing back to "open" (with the reason when it failed)."""
     with run.ctx.session_factory() as s:
-        s.execute(update(Capture).where(Capture.id == capture_id, Capture.status == "finishing",
-                                        Capture.finish_job_id == job_id)
-                  .values(status="open", finish_error=error))
+        move_capture(s, capture_id, ("finishing", job_id), status="open", finish_error=error)
         s.commit()
 
 
@@ -80,10 +77,7 @@ def finish_capture(run: Any, job_id: str) -> str:
         if s.get(MotionRow, mid) is None:
             s.add(motion_row(mid, header, done))
             s.flush()
-        res = s.execute(update(Capture).where(Capture.id == capture_id, Capture.status == "finishing",
-                                              Capture.finish_job_id == job_id)
-                        .values(status="finished", motion_id=mid, finish_error=None))
-        if res.rowcount != 1:
+        if not move_capture(s, capture_id, ("finishing", job_id), status="finished", motion_id=mid, finish_error=None):
             s.rollback()
             ctx.blobs.delete(key)
             raise JobFailed(f"capture {capture_id} stopped waiting for this job (deleted or finished otherwise)")

@@ -7,6 +7,8 @@ the core (``kinegraph.motion``) below all of them. import-linter contracts in
 
 - ``store``: motions and graph versions between their rows and the blob store (motion blobs and
   digests, ``StoredNpz`` slices, a version's files, the orphan sweep);
+- ``captures``: a capture's chunks stored once each, its gaps, its state moves (open, finishing,
+  finished);
 - ``capture_assembly``: a capture's chunks streamed into one motion blob, and the capture row's
   header and chunk references;
 - ``chunk_cleanup``: chunk files of finished captures removed, and swept at start-up;

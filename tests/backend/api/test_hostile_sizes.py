@@ -344,7 +344,7 @@ def test_case4_sequence_numbers_are_bounded_and_missing_is_ranges(clean):
     st = s.client.get(f"/api/v1/captures/{cid}").json()
     assert st["received"] == [] and st["missing"] == []
     # the ranges themselves (no files stored: a pure function of the numbers)
-    from kinegraph.api.captures import gaps
+    from kinegraph.services.captures import gaps
 
     assert gaps([999], 1000) == [(0, 998)]
     assert gaps([0, 2, 3, 7], 8) == [(1, 1), (4, 6)]
