@@ -5,14 +5,16 @@ The routes of api/captures.py and the ``finish_capture`` job (jobs/finish_captur
 joining the chunks is ``services.capture_assembly``, removing them afterwards
 ``services.chunk_cleanup``. A state move is one conditional UPDATE: it happens only when the
 capture is still in the state (and waits on the job) the caller saw, so two finishes racing, or
-a job and a new finish, never both win.
+a job and a new finish, never both win. ``last_frame`` is the live preview's newest frame.
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from sqlalchemy import update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
@@ -23,6 +25,7 @@ from kinegraph.motion.io.budget import decode_budget
 from kinegraph.motion.io.chunk_format import parse_chunk
 from kinegraph.services.chunk_cleanup import chunk_folder
 from kinegraph.services.errors import ServiceError
+from kinegraph.services.store import StoredNpz
 
 
 def gaps(received: list[int], end: int) -> list[tuple[int, int]]:
@@ -91,3 +94,38 @@ def move_capture(db: Session, capture_id: str, was: tuple[str, str | None], **va
     res = db.execute(update(Capture).where(Capture.id == capture_id, Capture.status == status,
                                            Capture.finish_job_id == job_id).values(**values))
     return res.rowcount == 1
+
+
+#: points read at a time when sampling the last frame's cloud (768 kB)
+_BLOCK = 65_536
+
+
+@lru_cache(maxsize=32)
+def _cached_frame(blobs: Any, key: str, size: int, points: int) -> tuple[bool, np.ndarray, np.ndarray]:
+    """(valid, joints (J, 3), sampled cloud (n, 3)) of a stored chunk's last frame, read by slices
+    (the chunk was checked when stored): a poll reads a few kB, never the whole chunk, and a
+    repeated poll of the same chunk reads nothing. Arrays are cached (at most 600 kB an entry),
+    not their JSON lists."""
+    with StoredNpz(blobs.open(key)) as z:
+        f = z.shape("joints")[0] - 1
+        joints = np.round(z.rows("joints", f, f + 1)[0].astype(np.float64), 4)
+        if "valid" in z.members:
+            valid = bool(z.rows("valid", f, f + 1)[0])
+        else:
+            valid = bool((z.rows("joint_conf", f, f + 1) > 0).any())
+        cloud = np.zeros((0, 3), np.float32)
+        if points > 0 and "points" in z.members and "point_offsets" in z.members:
+            a, b = (int(v) for v in z.rows("point_offsets", f, f + 2))
+            if b > a:
+                idx = np.linspace(a, b - 1, num=min(points, b - a), dtype=np.int64)
+                # the sampled points, read a block at a time: a frame of 2,000,000 points is never held
+                cloud = np.concatenate([z.rows("points", i, min(b, i + _BLOCK))[idx[(idx >= i) & (idx < i + _BLOCK)] - i]
+                                        for i in range(a, b, _BLOCK)]).astype(np.float32)
+    return valid, joints, cloud
+
+
+def last_frame(blobs: BlobStorage, key: str, points: int) -> dict[str, Any]:
+    """The last frame of stored chunk ``key``: ``valid``, ``joints`` (J, 3) and at most ``points``
+    cloud points (P, 3), evenly thinned, as JSON lists rounded to 0.1 mm."""
+    valid, joints, cloud = _cached_frame(blobs, key, blobs.size(key), points)
+    return {"valid": valid, "joints": joints.tolist(), "points": np.round(cloud.astype(np.float64), 4).tolist()}
