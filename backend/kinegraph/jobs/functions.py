@@ -20,7 +20,7 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import OperationalError
 
 from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow, new_id
-from kinegraph.services.store import load_motion, version_prefix
+from kinegraph.services.store import load_motion, write_version
 from kinegraph.jobs.context import JobContext, JobHandle, claim, mark_succeeded, own_job_row
 from kinegraph.jobs.rows import end_job
 from kinegraph.jobs.status import JobCancelled, JobFailed, JobStatus, LeaseLost, RetryJob
@@ -71,33 +71,29 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
     """Write ``result`` as a new version and make it current in one transaction."""
     ctx = run.ctx
     vid = new_id()
-    prefix = version_prefix(vid)
     graph = result.to_json()
     graph_bytes = json.dumps(graph, allow_nan=False, separators=(",", ":")).encode()
     run.progress("saving", LOAD + CORE)
-    has_package, package_error, package_reason = False, None, None
-    with ctx.blobs.atomic_dir(prefix) as d:
-        (d / "graph.json").write_bytes(graph_bytes)
-        result.save(d / "result")
-        run.handle.check()
+    package_error = package_reason = None
+    try:
+        from kinegraph.viewer_package import encode_package
+    except ImportError:  # the viewer package encoder is optional for building
+        encode_package = None
+
+    def package() -> dict[str, bytes] | None:
+        nonlocal package_error, package_reason
+        if encode_package is None:
+            return None
+        run.progress("packaging", LOAD + CORE + SAVE / 2)
         try:
-            from kinegraph.viewer_package import encode_package
-        except ImportError:  # the viewer package encoder is optional for building
-            encode_package = None
-        if encode_package is not None:
-            run.progress("packaging", LOAD + CORE + SAVE / 2)
-            try:
-                files = encode_package(result, names=names)
-            except Exception as exc:  # keep the graph; say why the tablet package is missing
-                package_reason = f"{type(exc).__name__}: {exc}"
-                package_error = f"the viewer package could not be encoded: {package_reason}"
-            else:
-                (d / "package").mkdir()
-                for name, data in files.items():
-                    if "/" in name or name.startswith("."):
-                        raise JobFailed(f"viewer package file name {name!r} is not a plain file name")
-                    (d / "package" / name).write_bytes(data)
-                has_package = True
+            return encode_package(result, names=names)
+        except Exception as exc:  # keep the graph; say why the tablet package is missing
+            package_reason = f"{type(exc).__name__}: {exc}"
+            package_error = f"the viewer package could not be encoded: {package_reason}"
+            return None
+
+    prefix = write_version(ctx.blobs, vid, graph_bytes, result, package=package, saved=run.handle.check)
+    has_package = encode_package is not None and package_error is None
     run.handle.check()
     with ctx.session_factory() as s:
         row = own_job_row(s, ctx, job.id, lost="another worker took over this job; its result is discarded",

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import io
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from sqlalchemy.orm import Session
@@ -185,6 +185,32 @@ class StoredNpz:
 # ---------------------------------------------------------------- graph versions
 def version_prefix(version_id: str) -> str:
     return f"versions/{version_id}"
+
+
+def write_version(blobs: BlobStorage, version_id: str, graph_json: bytes, result: Any,
+                  package: Callable[[], dict[str, bytes] | None] | None = None,
+                  saved: Callable[[], None] | None = None) -> str:
+    """Write the files of graph version ``version_id`` in place at once (``BlobStorage.atomic_dir``):
+    ``graph.json``, ``result/`` (``result.save``) and, when ``package`` returns files, ``package/``.
+
+    ``saved`` runs once the result is written, before ``package`` (a job checks for a cancel and
+    reports progress there); either may raise, and then nothing of the version is left. Returns the
+    version's blob prefix. ``ValueError`` for a package file name that is not a plain file name.
+    """
+    prefix = version_prefix(version_id)
+    with blobs.atomic_dir(prefix) as d:
+        (d / "graph.json").write_bytes(graph_json)
+        result.save(d / "result")
+        if saved is not None:
+            saved()
+        files = package() if package is not None else None
+        if files is not None:
+            (d / "package").mkdir()
+            for name, data in files.items():
+                if "/" in name or name.startswith("."):
+                    raise ValueError(f"viewer package file name {name!r} is not a plain file name")
+                (d / "package" / name).write_bytes(data)
+    return prefix
 
 
 def read_graph_json(blobs: BlobStorage, version: GraphVersion) -> bytes:

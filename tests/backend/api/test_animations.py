@@ -74,7 +74,7 @@ def test_bad_edits_are_422_and_change_nothing(built):
                  # refused by the core's own checks (edit_checks), not only by range: no job is queued
                  {"loops": {"m1": {"start": 100, "end": 102}}}, {"loops": {"m1": {"start": 0, "end": 50}}},
                  {"loops": {"m1": {"start": 10.5, "end": 50}}},
-                 {"transitions": [{"from": "m1", "to": "m1", "from_frame": 60, "to_frame": 70}]},
+                 {"transitions": [{"from": "m1", "to": "m1", "from_frame": 60, "to_frame": 61}]},  # a skip to the next frame
                  {"transitions": [{"from": "m1", "to": "m2", "from_frame": 10, "to_frame": 0}]},
                  {"transitions": [{"from": "m1", "to": "m2", "from_frame": 10}]}, {"transitions": [7]}):
         r = client.post(f"/api/v1/animations/{anim['id']}/edits", json=body, headers=auth())
