@@ -6,7 +6,6 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { loadPackage } from './block-loader.js';
 import { blockOrder } from './block-order.js';
 import { GraphPlayer } from './graph-player.js';
-import { workerDecoder } from './block-decoder.js';
 import { CloudView } from './cloud-view.js';
 import { FigureFollow } from './follow.js';
 import { FrameStats } from './frame-stats.js';
@@ -62,7 +61,6 @@ class ViewerApp {
 			framesPlayed: 0,
 			paused: false,
 			waitingForNetwork: false,
-			decoder: 'main', // where blocks are decoded: 'worker' | 'main'
 			wakeLock: 'off', // Screen Wake Lock while playing: 'held' | 'off' | 'unsupported' | 'refused'
 			attract: false, // the attract mode is touring the motions (nobody touched the screen for attractAfterS)
 			attractAfterS: linkNumber( 'attract', 60, 86400 ), // seconds without a touch before the tour starts (0: never)
@@ -211,7 +209,6 @@ class ViewerApp {
 				budgetBytes: state.budgetBytes,
 				onEvict: ( i ) => this.blockEvicted( i ),
 				onError: () => this.banner( t.networkLost ),
-				decode: workerDecoder( ( where ) => ( state.decoder = where ) ),
 				waitRetry: () => this.networkBack(),
 			} );
 			state.fromCache = this.offline.fromCache;

@@ -11,10 +11,7 @@ import { ViewerPackage } from './viewer-package.js';
  * @param {string} baseUrl URL of the folder holding manifest.json (ends with '/'), or of the manifest itself.
  * @param {object} [options] { fetch, onManifest(pkg), onBlock(index, pkg), concurrency (2), manifestUrl,
  *   waitRetry(err) -> Promise: called when a block's fetch fails without an HTTP answer (network
- *   lost); the block is fetched again once it resolves. Without it the error is thrown.
- *   decode(index, ArrayBuffer, pkg) -> Promise<{ buffer, positions, colors }>: decodes a block off
- *   this thread (`decodeBlock` in a Web Worker), handing back the bytes as `buffer`; without it
- *   blocks are decoded here as they arrive. }
+ *   lost); the block is fetched again once it resolves. Without it the error is thrown. }
  * @returns {Promise<ViewerPackage>} resolves when every block has arrived.
  */
 export async function loadPackage( baseUrl, options = {} ) {
@@ -33,8 +30,7 @@ export async function loadPackage( baseUrl, options = {} ) {
 
 			const i = next ++;
 			const data = await fetchBlock( pkg, base, fetchFn, options, i );
-			if ( data.decoded ) pkg.setBlock( i, data.decoded.buffer, data.decoded );
-			else pkg.setBlock( i, data.bytes );
+			pkg.setBlock( i, data );
 			if ( options.onBlock ) options.onBlock( i, pkg );
 
 		}
@@ -66,9 +62,8 @@ function streamBlocks( pkg, base, fetchFn, options, n ) {
 	const flying = new Uint8Array( blocks.length );
 	let flyingBytes = 0;
 
-	// a block seen before takes the memory it took then; a new one at most its bytes plus its
-	// decoded positions and colours
-	const estimate = ( i ) => pkg.lastMemory[ i ] || blocks[ i ].bytes + blocks[ i ].points * 3 * ( pkg.bits > 8 ? 3 : 2 );
+	// what a block takes once here (its bytes and colour-run index: blocks are kept as downloaded)
+	const estimate = ( i ) => pkg.memoryOf( i );
 	const pick = () => {
 
 		const { order, keep } = options.order( pkg );
@@ -153,8 +148,7 @@ function streamBlocks( pkg, base, fetchFn, options, n ) {
 				const data = await fetchBlock( pkg, base, fetchFn, options, i );
 				flying[ i ] = 0;
 				flyingBytes -= estimate( i );
-				if ( data.decoded ) pkg.setBlock( i, data.decoded.buffer, data.decoded );
-				else pkg.setBlock( i, data.bytes );
+				pkg.setBlock( i, data );
 				evict( i );
 
 			} catch ( err ) {
@@ -187,8 +181,8 @@ function streamBlocks( pkg, base, fetchFn, options, n ) {
 
 }
 
-// Block i fetched (again and again while `options.waitRetry` allows after a network loss) and, with
-// `options.decode`, decoded off this thread: { decoded } or { bytes }. Both loaders use it.
+// The bytes of block i, fetched again and again while `options.waitRetry` allows after a network
+// loss. Both loaders use it.
 async function fetchBlock( pkg, base, fetchFn, options, i ) {
 
 	const url = base + pkg.manifest.blocks[ i ].file;
@@ -209,8 +203,7 @@ async function fetchBlock( pkg, base, fetchFn, options, i ) {
 
 		}
 
-		if ( options.decode ) return { decoded: await options.decode( i, data, pkg ) };
-		return { bytes: data };
+		return data;
 
 	}
 

@@ -2,17 +2,20 @@
 //
 // One preallocated streaming BufferGeometry holds the shown frame's quantised points as
 // normalised integer attributes; the GPU dequantises them with two uniforms (the frame's box
-// minimum and extent). Showing a new frame copies its points (about 60 kB at 20,000 points)
-// into the attribute arrays and uploads only that range (addUpdateRange + bufferSubData).
+// minimum and extent). Showing a new frame decodes its points (codec.js decodeFrame: Morton
+// varints and palette colours, about 60 kB at 20,000 points) straight into the attribute arrays
+// and uploads only that range (addUpdateRange + bufferSubData); blocks stay in memory as they
+// were downloaded.
 // Earlier, each block was one geometry uploaded whole (up to 30 frames, ~3.6 MB) the first time
 // one of its frames was drawn: 11-18 ms frames at every block change (viewer benchmark).
-// Nothing is allocated per frame: the per-frame views are made once when a block is added,
-// and the buffers only grow (when a block with a larger frame arrives, in addBlock).
+// Nothing is allocated per frame: the buffers only grow (when a block with a larger frame
+// arrives, in addBlock).
 // The skeleton overlay is one preallocated LineSegments buffer. A frame without a cloud (a
 // skeleton-only motion) is drawn with volume instead: BodyFigure's lit bones and joints.
 
 import * as THREE from 'three';
 import { BodyFigure } from './body-figure.js';
+import { decodeFrame } from './codec.js';
 
 const VERTEX = /* glsl */ `
 uniform vec3 boxMin;
@@ -72,9 +75,8 @@ export class CloudView {
 			hasColor: { value: 0 },
 		};
 		this.material = new THREE.ShaderMaterial( { vertexShader: VERTEX, fragmentShader: FRAGMENT, uniforms: this.uniforms } );
-		// per block, once added: per-frame views of its positions and colours (null: not added)
-		this.framePositions = pkg.manifest.blocks.map( () => null );
-		this.frameColors = pkg.manifest.blocks.map( () => null );
+		this.added = new Uint8Array( pkg.manifest.blocks.length ); // 1: the block may be drawn
+		this.PositionType = pkg.bits > 8 ? Uint16Array : Uint8Array; // quantised coordinates
 		this.capacity = 0; // points the streaming buffers hold
 		this.shownBlock = - 1; // block and local frame whose points are in the buffers
 		this.shownLocal = - 1;
@@ -118,46 +120,33 @@ export class CloudView {
 
 	}
 
-	/** Prepare block `index` that has arrived for drawing (once): per-frame views, buffer capacity. */
+	/** Prepare block `index` that has arrived for drawing (once): buffers large enough for its largest frame. */
 	addBlock( index ) {
 
 		const b = this.pkg.blocks[ index ];
-		if ( ! b || this.framePositions[ index ] || b.points === 0 ) return;
-		const views = new Array( b.frames );
-		const colors = b.colors ? new Array( b.frames ) : null;
+		if ( ! b || this.added[ index ] || b.points === 0 ) return;
 		let most = 0;
-		for ( let f = 0; f < b.frames; f ++ ) {
-
-			const s = b.offsets[ f ];
-			const e = b.offsets[ f + 1 ];
-			if ( e - s > most ) most = e - s;
-			views[ f ] = b.positions.subarray( 3 * s, 3 * e );
-			if ( colors ) colors[ f ] = b.colors.subarray( 3 * s, 3 * e );
-
-		}
-
-		this.framePositions[ index ] = views;
-		this.frameColors[ index ] = colors;
-		if ( most > this.capacity || ( this.capacity > 0 && b.positions.constructor !== this.positionArray.constructor ) ) this._grow( Math.max( most, this.capacity ), b.positions.constructor );
+		for ( let f = 0; f < b.frames; f ++ ) most = Math.max( most, b.offsets[ f + 1 ] - b.offsets[ f ] );
+		this.added[ index ] = 1;
+		if ( most > this.capacity ) this._grow( most );
 
 	}
 
-	/** Forget the per-frame views of block `index` (evicted from the package; added again when it comes back). */
+	/** Forget block `index` (evicted from the package; added again when it comes back). */
 	dropBlock( index ) {
 
-		this.framePositions[ index ] = null;
-		this.frameColors[ index ] = null;
+		this.added[ index ] = 0;
 		if ( this.shownBlock === index ) this.shownBlock = this.shownLocal = - 1;
 
 	}
 
 	// (re)make the streaming geometry for `points` points (with headroom), off the frame path
-	_grow( points, PositionType ) {
+	_grow( points ) {
 
 		const capacity = Math.ceil( points * 1.25 );
 		const old = this.points.geometry;
 		const g = new THREE.BufferGeometry();
-		this.positionArray = new PositionType( capacity * 3 );
+		this.positionArray = new this.PositionType( capacity * 3 );
 		this.colorArray = new Uint8Array( capacity * 3 );
 		g.setAttribute( 'position', new THREE.BufferAttribute( this.positionArray, 3, true ).setUsage( THREE.DynamicDrawUsage ) );
 		// uncoloured frames leave the colour attribute as it is: hasColor = 0 ignores it
@@ -171,22 +160,19 @@ export class CloudView {
 
 	}
 
-	// copy the points of local frame f of block bi into the streaming buffers and mark that range for upload
+	// decode the points of local frame f of block bi into the streaming buffers and mark that range for upload
 	_stream( bi, f ) {
 
 		const g = this.points.geometry;
 		if ( bi === this.shownBlock && f === this.shownLocal ) return;
-		const pos = this.framePositions[ bi ][ f ];
-		const n = pos.length;
-		this.positionArray.set( pos );
+		const b = this.pkg.blocks[ bi ];
+		const n = 3 * decodeFrame( b, f, this.positionArray, b.hasColors ? this.colorArray : null );
 		const pa = g.attributes.position;
 		pa.clearUpdateRanges();
 		pa.addUpdateRange( 0, n );
 		pa.needsUpdate = true;
-		const cols = this.frameColors[ bi ];
-		if ( cols ) {
+		if ( b.hasColors ) {
 
-			this.colorArray.set( cols[ f ] );
 			const ca = g.attributes.color;
 			ca.clearUpdateRanges();
 			ca.addUpdateRange( 0, n );
@@ -212,7 +198,7 @@ export class CloudView {
 
 		}
 
-		const added = cloudRef.block >= 0 && this.framePositions[ cloudRef.block ] !== null;
+		const added = cloudRef.block >= 0 && this.added[ cloudRef.block ] === 1;
 		const b = cloudRef.block >= 0 ? this.pkg.blocks[ cloudRef.block ] : null;
 		const jb0 = jointRef.block >= 0 ? this.pkg.blocks[ jointRef.block ] : null;
 		if ( this.hasFrame && isEmptyFrame( b, cloudRef.local, jb0, jointRef.local, this.pkg.jointCount ) ) return; // a dropped frame: hold the last one
@@ -223,7 +209,7 @@ export class CloudView {
 			const o = f * 6;
 			this.uniforms.boxMin.value.set( b.boxes[ o ], b.boxes[ o + 1 ], b.boxes[ o + 2 ] );
 			this.uniforms.boxExtent.value.set( b.boxes[ o + 3 ], b.boxes[ o + 4 ], b.boxes[ o + 5 ] );
-			this.uniforms.hasColor.value = b.colors ? 1 : 0;
+			this.uniforms.hasColor.value = b.hasColors ? 1 : 0;
 			this.points.visible = true;
 
 		} else {

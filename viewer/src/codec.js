@@ -1,6 +1,12 @@
-// kinegraph viewer-package codec: the manifest check and the block decoders (format
-// backend/docs/viewer-package.md). Pure functions of bytes: no DOM, no network, so the page, its
-// decode worker (decode-worker.js), the editor's previews and Node tests share them.
+// kinegraph viewer-package codec: the manifest check, a block's sections as views of its bytes,
+// and the decoding of one frame (format backend/docs/viewer-package.md). Pure functions of bytes:
+// no DOM, no network, so the page, the editor's previews and Node tests share them.
+//
+// A block stays in memory as it was downloaded (Morton-varint positions, palette colours: about
+// 2.2 bytes a point); a frame is decoded only when it is shown, straight into the view's
+// streaming buffers (decodeFrame). Decoding whole blocks on arrival made them 3 + 3 bytes a point
+// (1,066 MB for session-20's 180 MB package), so a 300 MB budget held a fraction of a package and
+// blocks were evicted and fetched again (backend/docs/method.md, "Sessions at scale").
 
 export const FORMAT = 'kinegraph.viewer/2';
 export const FORMAT_1 = 'kinegraph.viewer/1'; // stored packages made before /2: still played (see modelFromManifest)
@@ -55,91 +61,167 @@ export function sectionView( info, buf ) {
 }
 
 /**
- * Decode the drawable arrays of block `index` of `manifest` from its bytes.
- *
- * Pure and DOM-free, so the viewer runs it in a Web Worker (src/decode-worker.js) and
- * `ViewerPackage.setBlock` on the calling thread otherwise; both give the same arrays.
- *
- * @returns {{positions: Uint8Array|Uint16Array, colors: Uint8Array|null}} positions (points, 3)
- *   quantised coordinates; colors (points, 3) uint8 or null. Raw positions and unpaletted colours
- *   are views of `data`; decoded ones are new arrays.
+ * What a block keeps in memory: typed-array views of its downloaded bytes (`bytes`), nothing
+ * decoded. `encodedPositions` is the Morton-varint byte stream (with `streams`, each frame's byte
+ * range) or, with raw coding, the quantised coordinates (points, 3) uint8/uint16; colours are
+ * `rgb` (points, 3), or `palette` with `colorIndex` (one byte a point) or `colorRuns`; for runs,
+ * `runStart`/`runSkip` say where each frame's colours begin (one pass over the runs, here).
+ * Checks the block's size; damaged runs are refused with a message.
  */
-export function decodeBlock( manifest, index, data ) {
+export function blockViews( manifest, index, data ) {
 
 	const info = manifest.blocks[ index ];
 	const buf = blockBytes( info, data );
 	const view = sectionView( info, buf );
-	let colors = view( Uint8Array, 'colors' );
-	if ( info.sections.palette ) {
+	const morton = manifest.quantisation.coding === 'morton-varint';
+	const b = {
+		bytes: buf,
+		frames: info.frames,
+		points: info.points,
+		boxes: view( Float32Array, 'boxes' ), // (frames, 2, 3): min xyz, extent xyz
+		offsets: view( Uint32Array, 'offsets' ), // (frames + 1): first point of each frame
+		joints: view( Float32Array, 'joints' ), // (frames, J, 3) metres
+		streams: morton ? view( Uint32Array, 'streams' ) : null,
+		encodedPositions: morton ? view( Uint8Array, 'positions' ) : view( manifest.quantisation.position_bits === 8 ? Uint8Array : Uint16Array, 'positions' ),
+		rgb: view( Uint8Array, 'colors' ),
+		palette: view( Uint8Array, 'palette' ),
+		colorIndex: view( Uint8Array, 'color_index' ),
+		colorRuns: view( Uint8Array, 'color_runs' ),
+		runStart: null,
+		runSkip: null,
+		hasColors: false,
+	};
+	b.hasColors = !! ( b.rgb || b.palette );
+	if ( b.palette && b.colorRuns ) {
 
-		colors = info.sections.color_runs
-			? expandRuns( view( Uint8Array, 'palette' ), view( Uint8Array, 'color_runs' ), info.points )
-			: expandPalette( view( Uint8Array, 'palette' ), view( Uint8Array, 'color_index' ), info.points );
+		const at = colorRunIndex( b.colorRuns, b.offsets, info.frames, info.points );
+		b.runStart = at.start;
+		b.runSkip = at.skip;
 
 	}
-	let positions;
-	if ( manifest.quantisation.coding === 'morton-varint' ) {
 
-		positions = decodeMortonVarint( view( Uint8Array, 'positions' ), view( Uint32Array, 'streams' ), view( Uint32Array, 'offsets' ), info.frames, info.points );
+	return b;
 
-	} else {
+}
 
-		positions = view( manifest.quantisation.position_bits === 8 ? Uint8Array : Uint16Array, 'positions' );
+/** Bytes `blockViews` keeps beside the block's own: the per-frame colour-run index. */
+export function indexBytes( info ) {
 
-	}
-
-	return { positions, colors };
+	return info.sections.color_runs ? 8 * ( info.frames + 1 ) : 0;
 
 }
 
 /**
- * Expand palette colours (K, 3) and colour runs (per run: the index byte, then the run's length
- * as a LEB128 varint) into (points, 3) uint8, once per block.
+ * Decode local frame `f` of a block (`blockViews`) into `positions` ((n, 3) quantised
+ * coordinates, from index 0) and, when the block has colours and `colors` is given, `colors`
+ * ((n, 3) uint8). Returns n, the frame's point count. Allocates nothing.
  */
-export function expandRuns( palette, runs, points ) {
+export function decodeFrame( block, f, positions, colors = null ) {
 
-	const out = new Uint8Array( points * 3 );
-	let f = 0;
-	let i = 0;
-	while ( i < runs.length ) {
+	const s = block.offsets[ f ];
+	const n = block.offsets[ f + 1 ] - s;
+	if ( block.streams ) decodeMortonFrame( block.encodedPositions, block.streams[ f ], block.streams[ f + 1 ], n, positions );
+	else positions.set( block.encodedPositions.subarray( 3 * s, 3 * ( s + n ) ) );
+	if ( colors && block.hasColors ) {
 
-		const k = runs[ i ++ ] * 3;
-		let n = 0;
-		let shift = 0;
-		let b;
-		do {
-
-			if ( i >= runs.length ) throw new Error( 'viewer package block is damaged (colour runs end early): download it again' );
-			b = runs[ i ++ ];
-			n |= ( b & 0x7f ) << shift;
-			shift += 7;
-
-		} while ( b & 0x80 );
-
-		if ( f + n > points ) throw new Error( 'viewer package block is damaged (too many coloured points): download it again' );
-		const r = palette[ k ], g = palette[ k + 1 ], bl = palette[ k + 2 ];
-		for ( let e = f + n; f < e; f ++ ) {
-
-			out[ 3 * f ] = r;
-			out[ 3 * f + 1 ] = g;
-			out[ 3 * f + 2 ] = bl;
-
-		}
+		if ( block.rgb ) colors.set( block.rgb.subarray( 3 * s, 3 * ( s + n ) ) );
+		else if ( block.runStart ) expandRunsFrame( block.palette, block.colorRuns, block.runStart[ f ], block.runSkip[ f ], n, colors );
+		else expandPaletteRange( block.palette, block.colorIndex, s, n, colors );
 
 	}
 
-	if ( f !== points ) throw new Error( 'viewer package block is damaged (colour runs hold too few points): download it again' );
+	return n;
+
+}
+
+// one LEB128 varint of `bytes` at `at.p` (advanced), or -1 when the bytes end first
+function varint( bytes, at, end ) {
+
+	let v = 0;
+	let shift = 0;
+	let b;
+	do {
+
+		if ( at.p >= end ) return - 1;
+		b = bytes[ at.p ++ ];
+		v += ( b & 0x7f ) * 2 ** shift;
+		shift += 7;
+
+	} while ( b & 0x80 );
+
+	return v;
+
+}
+
+/**
+ * Where each frame's colours begin in colour runs (per run: the palette index byte, then the
+ * run's length as a LEB128 varint): for frame f, the byte of the run holding its first point
+ * (`start[f]`) and how many of that run's points belong to earlier frames (`skip[f]`).
+ */
+export function colorRunIndex( runs, offsets, frames, points ) {
+
+	const start = new Uint32Array( frames + 1 );
+	const skip = new Uint32Array( frames + 1 );
+	const at = { p: 0 };
+	let first = 0; // the run's first point
+	let f = 0;
+	while ( at.p < runs.length ) {
+
+		const byte = at.p ++;
+		const n = varint( runs, at, runs.length );
+		if ( n < 0 ) throw new Error( 'viewer package block is damaged (colour runs end early): download it again' );
+		for ( ; f <= frames && offsets[ f ] < first + n; f ++ ) {
+
+			start[ f ] = byte;
+			skip[ f ] = offsets[ f ] - first;
+
+		}
+
+		first += n;
+		if ( first > points ) throw new Error( 'viewer package block is damaged (too many coloured points): download it again' );
+
+	}
+
+	if ( first !== points ) throw new Error( 'viewer package block is damaged (colour runs hold too few points): download it again' );
+	for ( ; f <= frames; f ++ ) start[ f ] = runs.length; // frames after the last point (none of their own)
+	return { start, skip };
+
+}
+
+/** Expand `n` points of colour runs from the run at byte `p`, `skip` of its points already used, into `out` (n, 3). */
+export function expandRunsFrame( palette, runs, p, skip, n, out ) {
+
+	const at = { p };
+	let i = 0;
+	while ( i < n ) {
+
+		if ( at.p >= runs.length ) throw new Error( 'viewer package block is damaged (colour runs end early): download it again' );
+		const k = runs[ at.p ++ ] * 3;
+		const len = varint( runs, at, runs.length );
+		if ( len < 0 ) throw new Error( 'viewer package block is damaged (colour runs end early): download it again' );
+		const r = palette[ k ], g = palette[ k + 1 ], bl = palette[ k + 2 ];
+		for ( let e = Math.min( n, i + len - skip ); i < e; i ++ ) {
+
+			out[ 3 * i ] = r;
+			out[ 3 * i + 1 ] = g;
+			out[ 3 * i + 2 ] = bl;
+
+		}
+
+		skip = 0;
+
+	}
+
 	return out;
 
 }
 
-/** Expand palette colours (K, 3) and one index byte a point into (points, 3) uint8, once per block. */
-export function expandPalette( palette, index, points ) {
+/** Expand palette colours (K, 3) of points s .. s + n - 1 (one index byte a point) into `out` (n, 3). */
+export function expandPaletteRange( palette, index, s, n, out ) {
 
-	const out = new Uint8Array( points * 3 );
-	for ( let i = 0; i < points; i ++ ) {
+	for ( let i = 0; i < n; i ++ ) {
 
-		const k = index[ i ] * 3;
+		const k = index[ s + i ] * 3;
 		out[ 3 * i ] = palette[ k ];
 		out[ 3 * i + 1 ] = palette[ k + 1 ];
 		out[ 3 * i + 2 ] = palette[ k + 2 ];
@@ -161,37 +243,30 @@ function compact3( x ) {
 }
 
 /**
- * Decode a block's Morton-varint positions (once, when the block arrives) into (points, 3) uint8.
- * Each frame's stream is LEB128 gaps between the sorted Morton codes of its points.
+ * Decode one frame's Morton-varint stream (bytes p .. end - 1: LEB128 gaps between the sorted
+ * Morton codes of its n points) into `out` (n, 3) uint8 coordinates.
  */
-export function decodeMortonVarint( bytes, streams, offsets, frames, points ) {
+export function decodeMortonFrame( bytes, p, end, n, out ) {
 
-	const out = new Uint8Array( points * 3 );
-	for ( let f = 0; f < frames; f ++ ) {
+	let code = 0;
+	for ( let i = 0; i < n; i ++ ) {
 
-		let p = streams[ f ];
-		const end = streams[ f + 1 ];
-		let code = 0;
-		for ( let i = offsets[ f ], n = offsets[ f + 1 ]; i < n; i ++ ) {
+		let gap = 0;
+		let shift = 0;
+		let b;
+		do {
 
-			let gap = 0;
-			let shift = 0;
-			let b;
-			do {
+			if ( p >= end ) throw new Error( 'viewer package block is damaged (varint stream ends early): download it again' );
+			b = bytes[ p ++ ];
+			gap |= ( b & 0x7f ) << shift;
+			shift += 7;
 
-				if ( p >= end ) throw new Error( 'viewer package block is damaged (varint stream ends early): download it again' );
-				b = bytes[ p ++ ];
-				gap |= ( b & 0x7f ) << shift;
-				shift += 7;
+		} while ( b & 0x80 );
 
-			} while ( b & 0x80 );
-
-			code += gap;
-			out[ 3 * i ] = compact3( code );
-			out[ 3 * i + 1 ] = compact3( code >>> 1 );
-			out[ 3 * i + 2 ] = compact3( code >>> 2 );
-
-		}
+		code += gap;
+		out[ 3 * i ] = compact3( code );
+		out[ 3 * i + 1 ] = compact3( code >>> 1 );
+		out[ 3 * i + 2 ] = compact3( code >>> 2 );
 
 	}
 

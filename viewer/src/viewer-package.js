@@ -2,10 +2,10 @@
 // resident, with the memory they take (a streamed package evicts blocks and fetches them again,
 // block-loader.js). Nothing here allocates per frame: frame lookups read typed arrays made once.
 
-import { parseManifest, blockBytes, sectionView, decodeBlock } from './codec.js';
+import { parseManifest, blockViews, indexBytes } from './codec.js';
 
 /**
- * A decoded package: the manifest plus typed-array views of the blocks that have arrived.
+ * A package in the page: the manifest plus the blocks that have arrived, kept as downloaded.
  *
  * Frame lookup tables are built once from the manifest; `setBlock` makes the views of one block.
  */
@@ -22,10 +22,9 @@ export class ViewerPackage {
 		this.blocks = m.blocks.map( () => null );
 		this.loadedCount = 0;
 		this.maxPointsPerFrame = 0;
-		// memory the resident blocks hold (their bytes and any arrays decoded from them), and
+		// memory the resident blocks hold (their bytes and the colour-run index), and
 		// which blocks have arrived at least once (a streamed package evicts and fetches again)
 		this.blockMemory = new Float64Array( m.blocks.length );
-		this.lastMemory = new Float64Array( m.blocks.length ); // what each block took when last here
 		this.residentBytes = 0;
 		this.seen = new Uint8Array( m.blocks.length );
 		this.seenCount = 0;
@@ -60,31 +59,13 @@ export class ViewerPackage {
 	}
 
 	/**
-	 * Make the views of block `index` from its bytes (ArrayBuffer or Uint8Array).
-	 *
-	 * `decoded` ({ positions, colors } from `decodeBlock` of the same bytes, e.g. made in a Web
-	 * Worker) skips decoding here; without it the block is decoded on this thread.
+	 * Keep block `index` from its bytes (ArrayBuffer or Uint8Array) as it was downloaded: views
+	 * of its sections (`blockViews`), decoded a frame at a time when shown (`decodeFrame`).
 	 */
-	setBlock( index, data, decoded = null ) {
+	setBlock( index, data ) {
 
 		const info = this.manifest.blocks[ index ];
-		const buf = blockBytes( info, data );
-		const view = sectionView( info, buf );
-		const block = {
-			index,
-			info,
-			frames: info.frames,
-			points: info.points,
-			bytes: buf,
-			boxes: view( Float32Array, 'boxes' ), // (frames, 2, 3): min xyz, extent xyz
-			offsets: view( Uint32Array, 'offsets' ), // (frames + 1): first point of each frame
-			joints: view( Float32Array, 'joints' ), // (frames, J, 3) metres
-			positions: null, // (points, 3) Uint8Array or Uint16Array of quantised coordinates
-			colors: view( Uint8Array, 'colors' ), // (points, 3) or null
-		};
-		const d = decoded || decodeBlock( this.manifest, index, buf );
-		block.positions = d.positions;
-		block.colors = d.colors;
+		const block = { index, info, ...blockViews( this.manifest, index, data ) };
 
 		for ( let f = 0; f < block.frames; f ++ ) {
 
@@ -96,11 +77,8 @@ export class ViewerPackage {
 		if ( this.blocks[ index ] !== null ) this.dropBlock( index );
 		this.loadedCount ++;
 		this.blocks[ index ] = block;
-		let held = buf.byteLength;
-		if ( block.positions && block.positions.buffer !== buf.buffer ) held += block.positions.byteLength;
-		if ( block.colors && block.colors.buffer !== buf.buffer ) held += block.colors.byteLength;
+		const held = block.bytes.byteLength + indexBytes( info );
 		this.blockMemory[ index ] = held;
-		this.lastMemory[ index ] = held;
 		this.residentBytes += held;
 		if ( ! this.seen[ index ] ) {
 
@@ -110,6 +88,14 @@ export class ViewerPackage {
 		}
 
 		return block;
+
+	}
+
+	/** What block `index` takes in memory once here: its bytes and the colour-run index. */
+	memoryOf( index ) {
+
+		const info = this.manifest.blocks[ index ];
+		return info.bytes + indexBytes( info );
 
 	}
 

@@ -1,10 +1,11 @@
-// Viewer benchmark on session-20 (issue 16): `node tests/web/viewer/bench_session20.mjs [--quick] [--minutes=2]`.
+// Viewer benchmark on session-20 (issue 16): `node tests/web/viewer/bench_session20.mjs [--quick] [--minutes=2] [--package=DIR]`.
 //
 // Builds session-20 (20 motions x 1,800 frames x 20,000 points; make_session20.py keeps its
 // package in the workload cache), serves the package on 127.0.0.1 and opens the share in headless
 // Chromium on a tablet viewport with the network throttled to 50 Mbit/s (as bench.mjs). Then a
 // scripted visitor taps a random motion the player says it can reach (not the one playing) every
-// 3 s for 2 minutes. Prints one line:
+// 3 s for 2 minutes. `--package=DIR` serves a package folder made before (make_session20.py DIR)
+// instead, so that two viewers are measured on the very same package. Prints one line:
 //   viewer-session20: first_frame_s=... peak_package_mb=... budget_mb=... taps=... arrived=...
 //   late_over_1s=... worst_late_s=... worst_late_frames=... loading_taps=... evictions=... package_mb=...
 // first_frame_s: navigation start to the first drawn frame (target <= 2 s). peak_package_mb: the
@@ -17,7 +18,7 @@
 // the next one replaces before its target shows counts as late by the time it waited beyond its
 // announcement. Target: never more than 1 s late.
 import { execFileSync } from 'node:child_process';
-import { mkdtempSync, rmSync } from 'node:fs';
+import { mkdtempSync, rmSync, readFileSync, readdirSync, statSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { PYTHON, HERE } from './fixture.mjs';
@@ -27,12 +28,18 @@ import { launch, tabletContext } from './browser.mjs';
 const quick = process.argv.includes( '--quick' );
 const minArg = process.argv.find( ( a ) => a.startsWith( '--minutes=' ) );
 const minutes = minArg ? Number( minArg.slice( 10 ) ) : ( quick ? 0.5 : 2 );
-const dir = mkdtempSync( join( tmpdir(), 'kg-bench20-' ) );
+const pkgArg = process.argv.find( ( a ) => a.startsWith( '--package=' ) );
+const dir = pkgArg ? pkgArg.slice( 10 ) : mkdtempSync( join( tmpdir(), 'kg-bench20-' ) );
 let server;
 let browser;
 try {
 
-	const made = JSON.parse( execFileSync( PYTHON, [ join( HERE, 'make_session20.py' ), dir, ...( quick ? [ '--quick' ] : [] ) ], { encoding: 'utf8', stdio: [ 'ignore', 'pipe', 'inherit' ], maxBuffer: 1 << 26 } ).trim().split( '\n' ).pop() );
+	const made = pkgArg ? {
+		workload: 'session-20 (given package)',
+		motions: JSON.parse( readFileSync( join( dir, 'manifest.json' ), 'utf8' ) ).motions.map( ( m ) => m.id ),
+		package_bytes: readdirSync( dir ).reduce( ( s, f ) => s + statSync( join( dir, f ) ).size, 0 ),
+		build_s: 0,
+	} : JSON.parse( execFileSync( PYTHON, [ join( HERE, 'make_session20.py' ), dir, ...( quick ? [ '--quick' ] : [] ) ], { encoding: 'utf8', stdio: [ 'ignore', 'pipe', 'inherit' ], maxBuffer: 1 << 26 } ).trim().split( '\n' ).pop() );
 	const token = 'tok_bench20_0123456789abcdef';
 	server = await startServer( { [ token ]: { dir, name: 'session-20', motions: made.motions.map( ( id ) => ( { id, name: id } ) ) } } );
 	browser = await launch();
@@ -167,6 +174,6 @@ try {
 
 	if ( browser ) await browser.close();
 	if ( server ) await server.close();
-	rmSync( dir, { recursive: true, force: true } );
+	if ( ! pkgArg ) rmSync( dir, { recursive: true, force: true } );
 
 }

@@ -1,6 +1,6 @@
 // Test-side helpers of the viewer tests (kept out of the shipped viewer): switch-latency waits of a
 // package at every tap moment, a numpy-like median, and decoding one point of a block to metres.
-import { GraphPlayer, playbackModelOf } from '../../../viewer/src/player.js';
+import { GraphPlayer, playbackModelOf, decodeFrame } from '../../../viewer/src/player.js';
 
 /**
  * Waits of a request for `to` made at every tap moment of `from`'s idle playing (docs "Switch
@@ -33,17 +33,18 @@ export function median( values ) {
 
 /**
  * Decode point `i` of local frame `local` of resident block `block` of `pkg` into `out` (x, y, z
- * metres), as the viewer's shader dequantises it on the GPU.
+ * metres), as the viewer's shader dequantises it on the GPU (the frame decoded by codec.js).
  */
 export function readPoint( pkg, block, local, i, out ) {
 
 	const b = pkg.blocks[ block ];
+	const q = new ( pkg.bits > 8 ? Uint16Array : Uint8Array )( 3 * ( b.offsets[ local + 1 ] - b.offsets[ local ] ) );
+	decodeFrame( b, local, q );
 	const top = ( 1 << pkg.bits ) - 1;
-	const p = ( b.offsets[ local ] + i ) * 3;
 	const o = local * 6;
-	out[ 0 ] = b.boxes[ o ] + b.positions[ p ] / top * b.boxes[ o + 3 ];
-	out[ 1 ] = b.boxes[ o + 1 ] + b.positions[ p + 1 ] / top * b.boxes[ o + 4 ];
-	out[ 2 ] = b.boxes[ o + 2 ] + b.positions[ p + 2 ] / top * b.boxes[ o + 5 ];
+	out[ 0 ] = b.boxes[ o ] + q[ 3 * i ] / top * b.boxes[ o + 3 ];
+	out[ 1 ] = b.boxes[ o + 1 ] + q[ 3 * i + 1 ] / top * b.boxes[ o + 4 ];
+	out[ 2 ] = b.boxes[ o + 2 ] + q[ 3 * i + 2 ] / top * b.boxes[ o + 5 ];
 	return out;
 
 }

@@ -5,7 +5,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { makeFixture, folderFetch } from './fixture.mjs';
-import { loadPackage, GraphPlayer, ViewerPackage, FORMAT, decodeBlock, modelFromManifest } from '../../../viewer/src/player.js';
+import { loadPackage, GraphPlayer, ViewerPackage, FORMAT, blockViews, decodeFrame, modelFromManifest } from '../../../viewer/src/player.js';
 import { requestWaits, median, readPoint } from './playback-helpers.mjs';
 
 let fx;
@@ -82,7 +82,7 @@ test( 'decoder reads what the Python encoder wrote (positions within float32, jo
 
 		for ( let f = mo.loop.start; f <= mo.loop.end; f ++ ) assert.ok( pkg.frameBlock[ mi ][ f ] >= 0 );
 		const b = pkg.blocks[ pkg.frameBlock[ mi ][ mo.loop.start ] ];
-		assert.equal( b.colors !== null, mo.has_colors );
+		assert.equal( b.hasColors, mo.has_colors );
 
 	}
 
@@ -95,40 +95,36 @@ test( 'a damaged block is refused with a message', () => {
 
 } );
 
-test( 'decoding off the main thread (loadPackage decode option, decodeBlock) gives the same arrays as decoding in setBlock', async () => {
+test( 'blocks stay as downloaded: the package holds their bytes, a frame decodes into given arrays and leaves the bytes as they were', () => {
 
-	let calls = 0;
-	// as the viewer's worker: decodeBlock on a copy of the bytes, handing that copy back
-	const decode = async ( index, buffer, p ) => {
-
-		calls ++;
-		const copy = buffer.slice( 0 );
-		return { buffer: copy, ...decodeBlock( p.manifest, index, copy ) };
-
-	};
-	const off = await loadPackage( 'pkg/', { fetch: folderFetch( fx.dir ), decode } );
-	assert.equal( calls, pkg.manifest.blocks.length );
-	assert.equal( off.maxPointsPerFrame, pkg.maxPointsPerFrame );
+	let bytes = 0;
+	for ( const b of pkg.blocks ) bytes += b.bytes.byteLength + ( b.runStart ? 8 * ( b.frames + 1 ) : 0 );
+	assert.equal( pkg.residentBytes, bytes );
+	assert.equal( bytes, pkg.manifest.blocks.reduce( ( s, b, i ) => s + pkg.memoryOf( i ), 0 ) );
+	const positions = new Uint8Array( 3 * pkg.maxPointsPerFrame );
+	const colors = new Uint8Array( 3 * pkg.maxPointsPerFrame );
 	let decoded = 0;
-	for ( let i = 0; i < pkg.blocks.length; i ++ ) {
+	for ( const b of pkg.blocks ) {
 
-		const a = pkg.blocks[ i ];
-		const b = off.blocks[ i ];
-		assert.equal( b.positions.constructor, a.positions.constructor );
-		assert.ok( b.positions.length === 3 * a.points && Buffer.compare( Buffer.from( b.positions.buffer, b.positions.byteOffset, b.positions.byteLength ), Buffer.from( a.positions.buffer, a.positions.byteOffset, a.positions.byteLength ) ) === 0, `block ${ i } positions differ` );
-		assert.deepEqual( b.colors, a.colors );
-		assert.deepEqual( b.offsets, a.offsets );
-		assert.deepEqual( b.joints, a.joints );
-		if ( a.points > 0 ) decoded ++;
+		if ( ! b.points ) continue;
+		const before = b.bytes.slice();
+		// decoding the same frame twice, or after another one, gives the same points
+		const f = b.frames - 1;
+		const n = decodeFrame( b, f, positions, b.hasColors ? colors : null );
+		assert.equal( n, b.offsets[ f + 1 ] - b.offsets[ f ] );
+		const first = positions.slice( 0, 3 * n );
+		const firstColors = colors.slice( 0, 3 * n );
+		decodeFrame( b, 0, positions, b.hasColors ? colors : null );
+		decodeFrame( b, f, positions, b.hasColors ? colors : null );
+		assert.deepEqual( positions.slice( 0, 3 * n ), first );
+		if ( b.hasColors ) assert.deepEqual( colors.slice( 0, 3 * n ), firstColors );
+		assert.deepEqual( b.bytes, before );
+		decoded ++;
 
 	}
 
 	assert.ok( decoded > 2 );
-	// the input bytes are not changed by decoding
-	const bytes = new Uint8Array( pkg.blocks[ 0 ].bytes );
-	decodeBlock( pkg.manifest, 0, bytes );
-	assert.deepEqual( bytes, pkg.blocks[ 0 ].bytes );
-	assert.throws( () => decodeBlock( pkg.manifest, 0, new Uint8Array( 10 ) ), /download it again/ );
+	assert.throws( () => blockViews( pkg.manifest, 0, new Uint8Array( 10 ) ), /download it again/ );
 
 } );
 
@@ -577,9 +573,9 @@ test( 'a /2 manifest: per-edge n, start, loop alignment; a range other than the 
 
 } );
 
-test( 'colour runs expand to the same colours as one index byte a point, and damage is refused', async () => {
+test( 'colour runs decode frame by frame to the same colours as one index byte a point, and damage is refused', async () => {
 
-	const { expandRuns, expandPalette } = await import( '../../../viewer/src/player.js' );
+	const { colorRunIndex, expandRunsFrame, expandPaletteRange } = await import( '../../../viewer/src/player.js' );
 	const palette = Uint8Array.from( [ 10, 20, 30, 40, 50, 60, 70, 80, 90 ] );
 	const index = [];
 	const runs = [];
@@ -602,9 +598,24 @@ test( 'colour runs expand to the same colours as one index byte a point, and dam
 
 	}
 
-	const got = expandRuns( palette, Uint8Array.from( runs ), index.length );
-	assert.deepEqual( got, expandPalette( palette, Uint8Array.from( index ), index.length ) );
-	assert.throws( () => expandRuns( palette, Uint8Array.from( runs.slice( 0, - 1 ) ), index.length ), /download it again/ );
-	assert.throws( () => expandRuns( palette, Uint8Array.from( runs ), index.length - 1 ), /download it again/ );
+	// frames cutting runs anywhere: inside a run, on a run's first point, an empty frame, the last point alone
+	const offsets = Uint32Array.from( [ 0, 2, 3, 100, 100, 203, 204, 10000, 17203, 17205, 17206, 17206 ] );
+	const frames = offsets.length - 1;
+	const points = index.length;
+	assert.equal( offsets[ frames ], points );
+	const runBytes = Uint8Array.from( runs );
+	const at = colorRunIndex( runBytes, offsets, frames, points );
+	const idx = Uint8Array.from( index );
+	for ( let f = 0; f < frames; f ++ ) {
+
+		const n = offsets[ f + 1 ] - offsets[ f ];
+		const got = expandRunsFrame( palette, runBytes, at.start[ f ], at.skip[ f ], n, new Uint8Array( 3 * n ) );
+		assert.deepEqual( got, expandPaletteRange( palette, idx, offsets[ f ], n, new Uint8Array( 3 * n ) ), `frame ${ f }` );
+
+	}
+
+	assert.throws( () => colorRunIndex( Uint8Array.from( runs.slice( 0, - 1 ) ), offsets, frames, points ), /download it again/ );
+	assert.throws( () => colorRunIndex( runBytes, offsets, frames, points - 1 ), /download it again/ );
+	assert.throws( () => colorRunIndex( runBytes, offsets, frames, points + 1 ), /download it again/ );
 
 } );

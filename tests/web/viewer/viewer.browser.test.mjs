@@ -146,7 +146,7 @@ test( 'a share link shows the figure, and a tap switches motion within the annou
 
 } );
 
-test( 'blocks are decoded in a Web Worker as on the main thread, and playing makes or resizes no GPU buffer and compiles no shader', async () => {
+test( 'blocks stay as downloaded and the shown frame is decoded into the streaming buffers, and playing makes or resizes no GPU buffer and compiles no shader', async () => {
 
 	const context = await tabletContext( browser );
 	try {
@@ -154,22 +154,28 @@ test( 'blocks are decoded in a Web Worker as on the main thread, and playing mak
 		const { page, errors } = await openShare( context );
 		await playing( page );
 		await page.waitForFunction( () => globalThis.kinegraph.state.loadedMs !== null, null, { timeout: 20000 } );
-		assert.equal( await page.evaluate( () => globalThis.kinegraph.state.decoder ), 'worker' );
-		const same = await page.evaluate( async () => {
+		const shown = await page.evaluate( async () => {
 
-			const { decodeBlock } = await import( new URL( 'src/player.js', location.href ).href ); // the page is /v/{token}
-			const pkg = globalThis.kinegraph.player.pkg;
-			const eq = ( x, y ) => ( x === null ? y === null : y !== null && x.length === y.length && x.every( ( v, i ) => v === y[ i ] ) );
-			return pkg.blocks.map( ( b, i ) => {
-
-				const d = decodeBlock( pkg.manifest, i, b.bytes.slice() );
-				return { same: eq( b.positions, d.positions ) && eq( b.colors, d.colors ), points: b.points };
-
-			} );
+			const { decodeFrame } = await import( new URL( 'src/codec.js', location.href ).href ); // the page is /v/{token}
+			const k = globalThis.kinegraph;
+			const pkg = k.player.pkg;
+			const v = k.view;
+			// what the package holds: the blocks' bytes and colour-run indices, nothing decoded
+			const held = pkg.blocks.reduce( ( s, b, i ) => s + ( b ? pkg.memoryOf( i ) : 0 ), 0 );
+			const bytes = pkg.blocks.reduce( ( s, b ) => s + ( b ? b.bytes.byteLength : 0 ), 0 );
+			await new Promise( ( r ) => requestAnimationFrame( r ) );
+			const b = pkg.blocks[ v.shownBlock ];
+			const n = b.offsets[ v.shownLocal + 1 ] - b.offsets[ v.shownLocal ];
+			const q = new v.positionArray.constructor( 3 * n );
+			const c = new Uint8Array( 3 * n );
+			decodeFrame( b, v.shownLocal, q, b.hasColors ? c : null );
+			const same = q.every( ( x, i ) => x === v.positionArray[ i ] ) && ( ! b.hasColors || c.every( ( x, i ) => x === v.colorArray[ i ] ) );
+			return { same, n, drawn: v.points.geometry.drawRange.count, held, resident: pkg.residentBytes, bytes };
 
 		} );
-		assert.ok( same.every( ( b ) => b.same ), JSON.stringify( same ) );
-		assert.ok( same.filter( ( b ) => b.points > 0 ).length >= 3, JSON.stringify( same ) );
+		assert.ok( shown.same && shown.n > 0 && shown.drawn === shown.n, JSON.stringify( shown ) );
+		assert.equal( shown.resident, shown.held );
+		assert.ok( shown.resident < 1.01 * shown.bytes, `the package holds ${ shown.resident } bytes for ${ shown.bytes } downloaded` );
 
 		// count GL buffer creations and uploads over 2.5 s of playing, with a switch (splices) and
 		// several block changes: only the shown frame's range may be uploaded
