@@ -136,7 +136,7 @@ export class KioskPanel {
 
 			}
 
-			this.view.setLive( p.joints, p.points );
+			this.view.setLive( p.joints, p.points, { valid: p.valid !== false, jointSet: p.joint_set } );
 
 		} catch { /* the next refresh tries again */ }
 

@@ -27,7 +27,7 @@ export class LibraryPanel {
 	constructor( editor ) {
 
 		this.editor = editor;
-		this.view = null; // MotionView, made on first play (three.js loads then)
+		this.view = null; // MotionView, made on first play (three.js and the viewer's modules load then)
 		this.playing = null;
 		$( 'upload-input' ).addEventListener( 'change', ( e ) => this.upload( [ ...e.target.files ] ).finally( () => ( e.target.value = '' ) ) );
 		editor.signals.motionsChanged.add( () => this.render() );
@@ -144,7 +144,7 @@ export class LibraryPanel {
 			if ( ! res.ok ) throw new Error( `HTTP ${ res.status }` );
 			const arrays = parseNpz( await res.arrayBuffer() );
 			this.playing = m;
-			this.view.setMotion( arrays, m.fps );
+			this.view.setMotion( arrays, m.fps, false, { id: m.id, name: m.name } );
 			this.view.play();
 			$( 'motion-canvas' ).dataset.motion = m.id;
 

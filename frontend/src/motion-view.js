@@ -1,41 +1,34 @@
-// MotionView: plays one stored motion of the library in 3D — its point cloud (when captured) and
-// its skeleton — from the arrays of GET /motions/{id}/frames (see npz.js).
+// MotionView: plays one stored motion of the library in 3D (the arrays of GET /motions/{id}/frames,
+// npz.js), or shows the newest live frame of a take, drawn by the tablet viewer's own modules: the
+// arrays become a one-motion viewer package (motion-package.js), the viewer's ViewerPackage keeps
+// its block and the viewer's CloudView draws it — the cloud with the skeleton over it, or, without
+// a cloud, BodyFigure's lit body — so the library shows a take as a tablet would. The editor adds
+// what a tablet has not: orbit controls and a floor grid under the figure.
 
-import * as THREE from 'three';
+import { GridHelper, Vector3 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { ViewerPackage } from 'kinegraph-player';
+import { CloudView } from 'kinegraph-cloud-view';
+import { motionPackage } from './motion-package.js';
 
-//: Kinect v1 bones (parent, child), as kinegraph.motion.joints.KINECT_V1_BONES
-export const KINECT_V1_BONES = [
-	[ 0, 1 ], [ 1, 2 ], [ 2, 3 ], [ 2, 4 ], [ 4, 5 ], [ 5, 6 ], [ 6, 7 ], [ 2, 8 ], [ 8, 9 ], [ 9, 10 ], [ 10, 11 ],
-	[ 0, 12 ], [ 12, 13 ], [ 13, 14 ], [ 14, 15 ], [ 0, 16 ], [ 16, 17 ], [ 17, 18 ], [ 18, 19 ],
-];
-
-const _centre = new THREE.Vector3();
+const _centre = new Vector3();
 
 export class MotionView {
 
 	constructor( canvas ) {
 
 		this.canvas = canvas;
-		this.pointSize = 2.0; // cloud point size, pixels
-		this.renderer = new THREE.WebGLRenderer( { canvas, antialias: true, preserveDrawingBuffer: true } );
-		this.renderer.setClearColor( 0x14161c, 1 );
-		this.scene = new THREE.Scene();
-		this.camera = new THREE.PerspectiveCamera( 45, 4 / 3, 0.05, 50 );
-		this.controls = new OrbitControls( this.camera, canvas );
-		this.grid = new THREE.GridHelper( 6, 12, 0x3a4050, 0x262a35 );
-		this.scene.add( this.grid );
-		this.cloud = new THREE.Points( new THREE.BufferGeometry(), new THREE.PointsMaterial( { size: this.pointSize, sizeAttenuation: false, color: 0x9fb4e6 } ) );
-		this.cloud.frustumCulled = false;
-		this.bones = new THREE.LineSegments( new THREE.BufferGeometry(), new THREE.LineBasicMaterial( { color: 0xffd24a } ) );
-		this.bones.frustumCulled = false;
-		this.jointDots = new THREE.Points( new THREE.BufferGeometry(), new THREE.PointsMaterial( { size: 6, sizeAttenuation: false, color: 0xffffff } ) );
-		this.jointDots.frustumCulled = false;
-		this.scene.add( this.cloud, this.bones, this.jointDots );
+		this.view = null; // CloudView of the shown package (one per package; live frames reuse it)
+		this.pkg = null;
+		this.controls = null;
+		this.grid = new GridHelper( 6, 12, 0x3a4050, 0x262a35 );
 		this.frame = 0;
 		this.frames = 0;
+		this.fps = 30;
 		this.playing = false;
+		this.live = false;
 		this.onFrame = null; // (frame) after each shown frame
+		this._size = '';
 		this._raf = 0;
 		this._last = 0;
 		this._tick = this._tick.bind( this );
@@ -43,86 +36,134 @@ export class MotionView {
 	}
 
 	/**
-	 * @param {object} a arrays: joints {shape (F, J, 3), data}, valid, optional points (P, 3) and point_offsets (F + 1)
+	 * @param {object} a arrays: joints {shape (F, J, 3), data}, valid, optional points (P, 3),
+	 *   point_offsets (F + 1), colors, joint_names, joint_set (motionPackage)
 	 * @param {number} fps frame rate of the motion
-	 * @param {boolean} [keepCamera] leave the camera where the user put it (live preview)
+	 * @param {boolean} [keepCamera] leave the camera where the user put it
+	 * @param {object} [about] `id`, `name`, `jointSet` of the motion (motionPackage)
 	 */
-	setMotion( a, fps, keepCamera = false ) {
+	setMotion( a, fps, keepCamera = false, about = {} ) {
 
-		this.fps = fps;
-		const [ F, J ] = a.joints.shape;
-		this.frames = F;
-		this.J = J;
-		this.joints = a.joints.data;
-		this.valid = a.valid ? a.valid.data : null;
-		this.points = a.points ? a.points.data : null;
-		this.offsets = a.point_offsets ? Array.from( a.point_offsets.data, Number ) : null;
-		if ( this.points ) this.cloud.geometry.setAttribute( 'position', new THREE.BufferAttribute( this.points, 3 ) );
-		this.cloud.visible = !! this.points;
-		const pairs = J === 20 ? KINECT_V1_BONES : [];
-		this.pairs = pairs;
-		this.bonePos = new Float32Array( Math.max( 1, pairs.length ) * 6 );
-		this.bones.geometry.setAttribute( 'position', new THREE.BufferAttribute( this.bonePos, 3 ).setUsage( THREE.DynamicDrawUsage ) );
-		this.jointPos = new Float32Array( J * 3 );
-		this.jointDots.geometry.setAttribute( 'position', new THREE.BufferAttribute( this.jointPos, 3 ).setUsage( THREE.DynamicDrawUsage ) );
-		// look at the mean joint position of the first valid frame
-		let f0 = 0;
-		while ( this.valid && f0 < F - 1 && ! this.valid[ f0 ] ) f0 ++;
-		_centre.set( 0, 0, 0 );
-		for ( let j = 0; j < J; j ++ ) _centre.add( new THREE.Vector3().fromArray( this.joints, ( f0 * J + j ) * 3 ) );
-		_centre.divideScalar( J );
-		let floor = Infinity; // the grid under the lowest joint of that frame
-		for ( let j = 0; j < J; j ++ ) floor = Math.min( floor, this.joints[ ( f0 * J + j ) * 3 + 1 ] );
-		if ( ! keepCamera ) {
-
-			this.grid.position.set( _centre.x, floor, _centre.z );
-			this.camera.position.set( _centre.x, _centre.y + 0.3, _centre.z - 3.4 );
-			this.controls.target.copy( _centre );
-			this.controls.update();
-
-		}
-
-		this.showFrame( f0 );
+		this.stop();
+		const { manifest, bytes } = motionPackage( a, { fps, ...about } );
+		this.live = false;
+		this._show( manifest, bytes, keepCamera );
+		this._aim( a, keepCamera );
+		this.showFrame( this._firstValid( a ) );
 
 	}
 
 	/**
-	 * Show one live frame (GET /captures/{id}/preview): joints (J, 3) and cloud points (P, 3) as nested lists.
-	 * The camera is aimed at the first frame only.
+	 * Show one live frame (GET /captures/{id}/preview): joints (J, 3) and cloud points (P, 3) as
+	 * nested lists, `valid`, `jointSet`. The camera is aimed at the first frame only; later frames
+	 * replace the one block of the same package (no new renderer twice a second).
 	 */
-	setLive( joints, points ) {
+	setLive( joints, points, { valid = true, jointSet } = {} ) {
 
 		const J = joints.length;
 		const P = points.length;
-		this.setMotion( {
+		const a = {
 			joints: { shape: [ 1, J, 3 ], data: Float32Array.from( joints.flat() ) },
-			valid: null,
+			valid: { shape: [ 1 ], data: [ valid ? 1 : 0 ] },
 			points: P ? { shape: [ P, 3 ], data: Float32Array.from( points.flat() ) } : null,
 			point_offsets: P ? { shape: [ 2 ], data: [ 0, P ] } : null,
-		}, 30, this.live === true );
-		this.live = true;
+		};
+		const { manifest, bytes } = motionPackage( a, { fps: 30, id: 'live', jointSet } );
+		if ( this.live && this.view && this.pkg.jointCount === J ) {
+
+			this.pkg.manifest.blocks[ 0 ] = manifest.blocks[ 0 ]; // its size and sections: the block is checked against them
+			this.view.dropBlock( 0 );
+			this.pkg.setBlock( 0, bytes );
+			this.view.addBlock( 0 );
+
+		} else {
+
+			const first = ! this.view;
+			this._show( manifest, bytes, ! first );
+			if ( first ) this._aim( a, false );
+			this.live = true;
+
+		}
+
+		this.showFrame( 0 );
+
+	}
+
+	// a new package and its CloudView on the canvas (the last one disposed, its camera kept if asked)
+	_show( manifest, bytes, keepCamera ) {
+
+		const pkg = new ViewerPackage( manifest );
+		pkg.setBlock( 0, bytes );
+		const old = this.view;
+		const eye = old && keepCamera ? [ old.camera.position.clone(), this.controls.target.clone() ] : null;
+		if ( old ) {
+
+			old.scene.remove( this.grid );
+			this.controls.dispose();
+			old.dispose();
+
+		}
+
+		const view = new CloudView( pkg, this.canvas );
+		view.showSkeleton = true;
+		view.addBlock( 0 );
+		view.scene.add( this.grid );
+		this.controls = new OrbitControls( view.camera, this.canvas );
+		if ( eye ) {
+
+			view.camera.position.copy( eye[ 0 ] );
+			this.controls.target.copy( eye[ 1 ] );
+			this.controls.update();
+
+		}
+
+		this.controls.addEventListener( 'change', () => this.playing || this.render() ); // a paused or live view redraws when turned
+		this.view = view;
+		this.pkg = pkg;
+		this.fps = pkg.fps;
+		this.frames = manifest.motions[ 0 ].frames;
+		this._size = '';
+
+	}
+
+	_firstValid( a ) {
+
+		let f0 = 0;
+		while ( a.valid && f0 < this.frames - 1 && ! a.valid.data[ f0 ] ) f0 ++;
+		return f0;
+
+	}
+
+	// look at the mean joint of the first valid frame, the grid under its lowest joint
+	_aim( a, keepCamera ) {
+
+		if ( keepCamera ) return;
+		const [ , J ] = a.joints.shape;
+		const j = a.joints.data;
+		const base = this._firstValid( a ) * J * 3;
+		_centre.set( 0, 0, 0 );
+		let floor = Infinity;
+		for ( let k = 0; k < J; k ++ ) {
+
+			_centre.x += j[ base + k * 3 ] / J;
+			_centre.y += j[ base + k * 3 + 1 ] / J;
+			_centre.z += j[ base + k * 3 + 2 ] / J;
+			floor = Math.min( floor, j[ base + k * 3 + 1 ] );
+
+		}
+
+		this.grid.position.set( _centre.x, floor, _centre.z );
+		this.view.camera.position.set( _centre.x, _centre.y + 0.3, _centre.z - 3.4 );
+		this.controls.target.copy( _centre );
+		this.controls.update();
 
 	}
 
 	showFrame( f ) {
 
 		this.frame = f;
-		if ( this.points && this.offsets ) this.cloud.geometry.setDrawRange( this.offsets[ f ], this.offsets[ f + 1 ] - this.offsets[ f ] );
-		const J = this.J;
-		const base = f * J * 3;
-		this.jointPos.set( this.joints.subarray( base, base + J * 3 ) );
-		for ( let i = 0; i < this.pairs.length; i ++ ) {
-
-			const [ p, c ] = this.pairs[ i ];
-			this.bonePos.set( this.joints.subarray( base + p * 3, base + p * 3 + 3 ), i * 6 );
-			this.bonePos.set( this.joints.subarray( base + c * 3, base + c * 3 + 3 ), i * 6 + 3 );
-
-		}
-
-		this.bones.geometry.attributes.position.needsUpdate = true;
-		this.jointDots.geometry.attributes.position.needsUpdate = true;
-		const ok = ! this.valid || this.valid[ f ];
-		this.bones.visible = this.jointDots.visible = !! ok;
+		const ref = { block: 0, local: f };
+		this.view.showFrame( ref, ref );
 		this.render();
 		if ( this.onFrame ) this.onFrame( f );
 
@@ -155,7 +196,7 @@ export class MotionView {
 
 		} else {
 
-			this.render();
+			this.render(); // the camera may have moved
 
 		}
 
@@ -168,23 +209,24 @@ export class MotionView {
 		const c = this.canvas;
 		const w = c.clientWidth || 320;
 		const h = c.clientHeight || 240;
-		if ( c.width !== w || c.height !== h ) {
+		if ( this._size !== `${ w }x${ h }` ) {
 
-			this.renderer.setSize( w, h, false );
-			this.camera.aspect = w / h;
-			this.camera.updateProjectionMatrix();
+			this.view.resize( w, h );
+			this._size = `${ w }x${ h }`;
 
 		}
 
-		this.renderer.render( this.scene, this.camera );
+		this.view.render();
 
 	}
 
 	dispose() {
 
 		this.stop();
+		if ( ! this.view ) return;
 		this.controls.dispose();
-		this.renderer.dispose();
+		this.view.dispose();
+		this.view = this.pkg = null;
 
 	}
 
