@@ -1,11 +1,12 @@
 // The library preview's transcoding (frontend/src/motion-package.js) without a browser: a motion's
 // npz as numpy writes it, read by npz.js, made a one-motion viewer package, read back by the
 // format's reference decoder (kinegraph.viewer_package.decode_package) and by the viewer's own
-// ViewerPackage; its bone table against kinegraph.motion.joints; refusals that name the problem.
+// ViewerPackage; its bone table against kinegraph.motion.joints; refusals that name the problem;
+// and that the editor has no renderer of its own.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawnSync } from 'node:child_process';
-import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -52,11 +53,12 @@ first = int(sys.argv[2])
 off = z["point_offsets"]
 pts = z["points"][off[first]:]
 ext = b["boxes"][:, 1]
-err = [float(np.abs(b["positions"][b["offsets"][f]:b["offsets"][f + 1]] - pts[off[first + f] - off[first]:off[first + f + 1] - off[first]]).max(initial=0)
-       / max(float(ext[f].max()), 1e-9)) for f in range(len(b["offsets"]) - 1)]
+# each axis's error in steps of that axis (box extent / 65535)
+err = [float((np.abs(b["positions"][b["offsets"][f]:b["offsets"][f + 1]] - pts[off[first + f] - off[first]:off[first + f + 1] - off[first]])
+        / np.maximum(ext[f], 1e-9) * 65535).max(initial=0)) for f in range(len(b["offsets"]) - 1)]
 joints = z["joints"][first:].copy()
 joints[~z["valid"][first:]] = 0
-print(json.dumps({"offsets": b["offsets"].tolist(), "error_per_extent": max(err),
+print(json.dumps({"offsets": b["offsets"].tolist(), "error_steps": max(err),
                   "joints": bool(np.array_equal(b["joints"], joints)),
                   "colors": bool(np.array_equal(b["colors"], z["colors"][off[first]:])),
                   "names": pkg["manifest"]["joint_names"] == list(z["joint_names"])}))
@@ -91,7 +93,7 @@ test( 'a library motion becomes a viewer package the reference decoder and Viewe
 			writeFileSync( join( dir, 'source.npz' ), npz );
 			const r = JSON.parse( String( python( CHECK, dir, String( first ) ) ) );
 			assert.deepEqual( r.offsets, first === 0 ? [ 0, 5, 5, 12, 15 ] : [ 0, 7, 10 ] );
-			assert.ok( r.error_per_extent <= 0.5 / 65535 + 1e-7, `quantisation error ${ r.error_per_extent } of the box, at most half a step` );
+			assert.ok( r.error_steps > 0 && r.error_steps <= 0.55, `quantisation error ${ r.error_steps } steps of its axis, at most half a step (and float32 rounding)` );
 			assert.ok( r.joints, 'joints as stored, all zero on the untracked frame' );
 			assert.ok( r.colors, 'colours as stored' );
 			assert.ok( r.names, 'joint names as stored' );
@@ -152,5 +154,15 @@ test( 'bad arrays are refused with what is wrong', () => {
 	assert.throws( () => motionPackage( { joints, points, point_offsets: { shape: [ 3 ], data: [ 0, 1, 3 ] }, colors: { shape: [ 2, 3 ], data: new Uint8Array( 6 ) } }, { fps: 30 } ), /colors has 6 values for 3 points/ );
 	const nan = { shape: [ 3, 3 ], data: Float32Array.from( [ 0, 0, 0, 0, NaN, 0, 1, 1, 1 ] ) };
 	assert.throws( () => motionPackage( { joints, points: nan, point_offsets: { shape: [ 3 ], data: [ 0, 1, 3 ] } }, { fps: 30 } ), /cloud point 1 \(frame 1\) is not a finite number/ );
+
+} );
+
+test( 'one renderer: no editor module makes a WebGL renderer of its own; the previews draw with the viewer\'s CloudView', () => {
+
+	const src = join( REPO, 'frontend/src' );
+	const own = readdirSync( src ).filter( ( f ) => f.endsWith( '.js' ) && /WebGLRenderer/.test( readFileSync( join( src, f ), 'utf8' ) ) );
+	assert.deepEqual( own, [] );
+	const drawing = readdirSync( src ).filter( ( f ) => /from 'kinegraph-cloud-view'/.test( readFileSync( join( src, f ), 'utf8' ) ) ).sort();
+	assert.deepEqual( drawing, [ 'animation-preview.js', 'motion-view.js', 'splice-preview.js' ] );
 
 } );
