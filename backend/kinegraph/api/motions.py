@@ -1,4 +1,7 @@
-"""Motions: upload files in any format the core reads, list, get, rename, delete, download frames."""
+"""Motions: upload files in any format the core reads, list, get, rename, delete, download frames.
+
+The routes; reading an upload and dropping a synthetic body are ``services.motions``.
+"""
 
 from __future__ import annotations
 
@@ -16,12 +19,12 @@ from starlette.concurrency import run_in_threadpool
 
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep, get_or_404
 from kinegraph.api.auth import Editor, Reader
-from kinegraph.db.models import Animation, Job, MotionRow, new_id
+from kinegraph.db.models import Animation, Job, MotionRow
 from kinegraph.api.schemas import MotionList, MotionPublic, MotionUpdate
-from kinegraph.services.store import StoredNpz, load_motion, motion_digest, store_motion
+from kinegraph.services.motions import drop_synthetic_cloud, read_upload
+from kinegraph.services.store import StoredNpz, store_motion
 from kinegraph.jobs.rows import new_job, request_cancel
 from kinegraph.jobs.status import TERMINAL, JobStatus
-from kinegraph.motion.io.budget import decode_budget
 
 router = APIRouter(prefix="/motions", tags=["motions"])
 
@@ -85,14 +88,6 @@ async def upload(_: Editor, db: DbDep, blobs: BlobsDep, settings: SettingsDep, r
     return rows
 
 
-def _unreadable(exc: ValueError) -> ApiError:
-    """A reader's (or the core's) ValueError as the API's answer: its status (422 unless it names a 4xx), its sentence."""
-    status = getattr(exc, "status", 422)
-    status = status if isinstance(status, int) and 400 <= status < 500 else 422
-    detail = getattr(exc, "detail", None) or str(exc) or type(exc).__name__
-    return ApiError(status, detail, code="upload.unreadable", params={"reason": detail})
-
-
 def _queue_body(db, row: MotionRow) -> None:
     """Queue the ``render_body`` job of a motion without a cloud and name it on the row (not committed)."""
     job = new_job(db, "render_body", None, {"motion_id": row.id})
@@ -101,27 +96,11 @@ def _queue_body(db, row: MotionRow) -> None:
 
 def _read_and_store(db, blobs, settings, data: bytes, filename: str, name: str | None, opts: dict,
                     synthetic_body: bool = False) -> list[MotionRow]:
-    from kinegraph.motion.io import load_motions_bytes
+    """Read the uploaded file (``services.motions.read_upload``), store its motions and queue a body
+    for each one without a cloud when ``synthetic_body``; commits."""
     from kinegraph.motion.io.units import reading_summary
 
-    with decode_budget(settings.max_decode_bytes):
-        try:
-            motions = load_motions_bytes(data, filename, **opts)
-        except TypeError as exc:  # an option the format does not take: name it
-            raise ApiError(422, code="upload.option_not_taken", params={"file": filename, "reason": str(exc)}) from None
-        except ValueError as exc:  # the reader's account of what is wrong (its status: 413 over the decode budget)
-            raise _unreadable(exc) from None
-    if not motions:
-        raise ApiError(422, code="upload.no_motion", params={"file": filename})
-    if name and len(motions) == 1:
-        motions = [motions[0].replace(name=name)]
-    for m in motions:
-        try:
-            m.validate()
-        except ValueError as exc:
-            raise _unreadable(exc) from None
-        if not m.valid.any() and (m.points is None or len(m.points) == 0):
-            raise ApiError(422, code="upload.no_usable_frame", params={"file": filename, "frames": m.n_frames, "name": m.name})
+    motions = read_upload(data, filename, name, opts, settings.max_decode_bytes)
     rows = [store_motion(db, blobs, m) for m in motions]
     for row in rows:
         row.synthetic_body = synthetic_body
@@ -178,31 +157,13 @@ def update(_: Editor, row: MotionDep, body: MotionUpdate, db: DbDep, blobs: Blob
         if job is not None and job.status not in TERMINAL:
             request_cancel(db, job)
         if row.cloud_synthetic:
-            old_key = _drop_synthetic_cloud(row, blobs)
+            old_key = drop_synthetic_cloud(row, blobs)
     db.commit()
     if old_key:
         blobs.delete(old_key)
     if queued:
         runner.submit(queued)
     return row
-
-
-def _drop_synthetic_cloud(row: MotionRow, blobs) -> str:
-    """Store the motion skeleton-only again (a fresh blob); returns the key of the bodied blob to remove."""
-    import io as _io
-
-    from kinegraph.motion.io import save_npz
-
-    m = load_motion(blobs, row)
-    meta = {k: v for k, v in m.meta.items() if k not in ("actor", "cloud")}
-    bare = m.replace(points=None, point_offsets=None, colors=None, meta=meta)
-    buf = _io.BytesIO()
-    save_npz(bare, buf)
-    data = buf.getvalue()
-    old = row.blob_key
-    row.blob_key = blobs.put(f"motions/{row.id}-bare-{new_id()[:12]}.npz", data)
-    row.size_bytes, row.sha256, row.points, row.cloud_synthetic = len(data), motion_digest(bare), 0, False
-    return old
 
 
 @router.delete("/{motion_id}", status_code=204)

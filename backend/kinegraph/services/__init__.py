@@ -12,6 +12,7 @@ the core (``kinegraph.motion``) below all of them. import-linter contracts in
 - ``capture_assembly``: a capture's chunks streamed into one motion blob, and the capture row's
   header and chunk references;
 - ``chunk_cleanup``: chunk files of finished captures removed, and swept at start-up;
+- ``motions``: an uploaded file read into checked motions; a synthetic body dropped again;
 - ``publishing``: a share of an animation's current version;
 - ``heatmaps``: DistMotion heat maps of a version's motion pairs for the editor;
 - ``errors``: ``ServiceError``, a refusal that names the problem (a status and a message code),
