@@ -81,7 +81,7 @@ def test_capture_build_edit_publish_download_and_delete_on_a_bucket(on_s3, endpo
     assert red.status_code == 307 and red.headers["location"].startswith(endpoint)
     direct = httpx.get(red.headers["location"])
     assert direct.status_code == 200 and len(direct.content) > 0
-    assert c.get(f"/api/v1/public/{share['token']}/package/nope.bin", follow_redirects=False).status_code == 404
+    refused(c.get(f"/api/v1/public/{share['token']}/package/nope.bin", follow_redirects=False), 404, "nope.bin")
     # an export written by its job into the bucket: a presigned redirect, or streamed through the API
     e = c.post(f"/api/v1/animations/{anim['id']}/exports", json={"format": "bvh", "motion": "m1"}, headers=auth()).json()
     e = c.get(f"/api/v1/animations/{anim['id']}/exports/{e['id']}", headers=auth()).json()

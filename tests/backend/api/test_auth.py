@@ -63,7 +63,7 @@ def test_api_tokens_edit_but_do_not_manage_tokens(sqlite_client, tokens):
     h = auth(tokens["api"])
     assert sqlite_client.get("/api/v1/motions", headers=h).status_code == 200
     refused(sqlite_client.post("/api/v1/tokens", json={"name": "x"}, headers=h), 403, "api token", "scope")
-    assert sqlite_client.get("/api/v1/tokens", headers=h).status_code == 403
+    refused(sqlite_client.get("/api/v1/tokens", headers=h), 403, "api token", "scope")
     r = sqlite_client.patch(f"/api/v1/animations/{tokens['anim']['id']}", json={"name": "renamed"}, headers=h)
     assert r.status_code == 200 and r.json()["name"] == "renamed"
 

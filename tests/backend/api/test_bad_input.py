@@ -133,9 +133,8 @@ def test_bad_frame_range_is_422(small_client):
 
     client, _ = small_client
     mid = upload_motion(client, swing(30))["id"]
-    for q in ("start=30", "start=5&stop=5", "start=0&stop=31", "start=-1"):
-        r = client.get(f"/api/v1/motions/{mid}/frames?{q}", headers=auth())
-        assert r.status_code == 422, (q, r.text)
+    for q, named in (("start=30", "30..30 is outside 0..30"), ("start=5&stop=5", "5..5"), ("start=0&stop=31", "0..31"), ("start=-1", "start")):
+        refused(client.get(f"/api/v1/motions/{mid}/frames?{q}", headers=auth()), 422, named)
 
 
 def test_streamed_body_without_length_is_cut_off_at_the_limit(small_client):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import auth, make_settings, motion_npz, swing
+from factories import auth, make_settings, motion_npz, refused, swing
 from kgtest import dataset_path
 
 KG = ("kinect_v1", "kindergator", "POSE-p565_06-Raise-your-arm-to-one-side-1469182494249.csv")
@@ -98,9 +98,8 @@ def test_a_captured_cloud_is_kept_and_bad_requests_change_nothing(body_client):
     up = r.json()[0]
     assert (up["cloud"], up["body_job_id"]) == ("captured", None)  # a captured cloud is never replaced
     before = c.get(f"/api/v1/motions/{up['id']}", headers=auth()).json()
-    for body in ({}, {"synthetic_body": "maybe"}, {"name": ""}):
-        bad = c.patch(f"/api/v1/motions/{up['id']}", json=body, headers=auth())
-        assert bad.status_code == 422, (body, bad.text)
+    for body, named in (({}, "nothing to change"), ({"synthetic_body": "maybe"}, "synthetic_body"), ({"name": ""}, "name")):
+        refused(c.patch(f"/api/v1/motions/{up['id']}", json=body, headers=auth()), 422, named)
     assert c.patch(f"/api/v1/motions/{up['id']}", json={"synthetic_body": True}, headers=auth()).status_code == 200
     now = c.get(f"/api/v1/motions/{up['id']}", headers=auth()).json()
     assert {k: now[k] for k in ("points", "sha256", "cloud", "body_job_id")} == \

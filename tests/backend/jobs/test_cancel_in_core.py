@@ -9,7 +9,7 @@ import time
 import pytest
 from fastapi.testclient import TestClient
 
-from factories import Deferred, auth, make_settings, swing, upload_motion
+from factories import Deferred, auth, make_settings, refused, swing, upload_motion
 
 
 @pytest.fixture
@@ -67,7 +67,7 @@ def test_a_cancel_during_cloud_deformation_ends_cancelled_and_stores_nothing(app
     assert job["status"] == "cancelled", job
     assert "internal error" not in (job["error"] or "")
     assert job["fraction"] < 1.0
-    assert client.get(f"/api/v1/animations/{aid}/graph", headers=auth()).status_code == 404
+    refused(client.get(f"/api/v1/animations/{aid}/graph", headers=auth()), 404, "not been built")
     assert client.get(f"/api/v1/animations/{aid}/versions", headers=auth()).json() == []
     root = app.state.blobs.root
     assert [p for p in root.rglob("*") if p.name.startswith((".tmp-", ".old-"))] == []
