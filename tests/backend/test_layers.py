@@ -1,6 +1,9 @@
 """The backend's layers, checked by import-linter (contracts in backend/pyproject.toml): the core
-imports no web, database or job code; parameters are a leaf; HTTP sits above the services, jobs
-above the database, and nothing below imports what is above it; no import cycles."""
+imports no web, database or job code; parameters are a leaf; the command line above the app, HTTP
+above the jobs, the jobs above the services, the services above the database, and nothing below
+imports what is above it; only the app and the command line import api/, and commands and jobs
+never a router; services, jobs and the database import no web framework; the database layer
+touches no blob store; no import cycles."""
 
 from __future__ import annotations
 
