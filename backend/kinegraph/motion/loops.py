@@ -90,6 +90,11 @@ class Loop:
         """Frames in one pass of the loop."""
         return self.q - self.p
 
+    @classmethod
+    def from_frames(cls, start: int, end: int, cost: float, alignment: Alignment | None = None) -> "Loop":
+        """The loop of graph.json's ``start``/``end`` (the one place the ±1 to (p, q) is made)."""
+        return cls(int(start) - 1, int(end), float(cost), alignment)
+
 
 @dataclass(frozen=True)
 class LoopSearch:

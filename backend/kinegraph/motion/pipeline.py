@@ -299,7 +299,7 @@ class GraphResult:
                 loops.append(None), lsp.append(None), lq.append(None)
             else:
                 lal = Alignment.from_json(lp["alignment"]) if lp.get("alignment") else None
-                loops.append(Loop(int(lp["start"]) - 1, int(lp["end"]), float(lp["cost"]), lal))
+                loops.append(Loop.from_frames(lp["start"], lp["end"], lp["cost"], lal))
                 lsp.append(splice_at(lp["splice"], i, i, lal) if lp.get("splice") is not None else None)
                 lq.append(lp.get("quality"))
             analysis.append(me.get("analysis", {}))
@@ -309,9 +309,9 @@ class GraphResult:
             al = Alignment.from_json(te["alignment"]) if te.get("alignment") else None
             sp = splice_at(te["splice"], a, b, al)
             n = int(te["n"]) if te.get("n") is not None else sp.n
-            trs.append(Transition(a, b, int(te["from_frame"]), int(te["to_frame"]) - 1, float(te["cost"]), al, n=n,
-                                  synthesized=bool(te.get("synthesized", False)),
-                                  purpose=str(te.get("bridge") or ("skip" if a == b else ""))))
+            trs.append(Transition.from_frames(a, b, te["from_frame"], te["to_frame"], te["cost"], alignment=al, n=n,
+                                              synthesized=bool(te.get("synthesized", False)),
+                                              purpose=str(te.get("bridge") or ("skip" if a == b else ""))))
             tsp.append(sp)
             tq.append(te.get("quality") or {})
         masks = sk["joint_masks"].astype(bool)
@@ -767,7 +767,7 @@ def apply_edits(
                              "leaves the motion or holds untracked frames; move the loop ends")
         if not junction_ok(m.valid, e, m.valid, s, n):
             raise ValueError(f"loop of {mid}: the splice needs frames {e - 2 * n}..{e} and {s}..{s + 2 * n} tracked and inside the motion")
-        lp = Loop(s - 1, e, cost, lal)
+        lp = Loop.from_frames(s, e, cost, lal)
         new_loops[i] = lp
         new_lsp[i] = _loop_splice(m, i, lp, P)
         new_lq[i] = _edge_quality(motions, new_lsp[i], ref, result.joint_masks[i])
@@ -775,13 +775,13 @@ def apply_edits(
     if transitions is None:
         new_t, new_tsp, new_tq = list(result.transitions), list(result.transition_splices), list(result.transition_quality)
     else:
-        existing = {(t.source, t.target, t.p, t.q): k for k, t in enumerate(result.transitions)}
+        existing = {(t.source, t.target, t.from_frame, t.to_frame): k for k, t in enumerate(result.transitions)}
         new_t, new_tsp, new_tq = [], [], []
         for j, spec in enumerate(transitions):
             check(cancel, "re-splicing transitions")
             a, b = result.index(spec["from"]), result.index(spec["to"])
             p, q1 = int(spec["from_frame"]), int(spec["to_frame"])  # checked by check_edits above
-            key = (a, b, p, q1 - 1)
+            key = (a, b, p, q1)
             if key in existing:
                 k = existing[key]
                 new_t.append(result.transitions[k])
@@ -802,7 +802,7 @@ def apply_edits(
             if P.bridges.enabled and cost / max(int(np.count_nonzero(mask)), 1) > P.transitions.max_cost_per_joint:
                 nb = bridge_half_width(P)
                 nt = nb if junction_ok(A.valid, p, B.valid, q1, nb) else n
-            t = Transition(a, b, p, q1 - 1, cost, al, n=nt, purpose="skip" if a == b else "")
+            t = Transition.from_frames(a, b, p, q1, cost, alignment=al, n=nt, purpose="skip" if a == b else "")
             sp = _transition_splice(motions, t, P)
             new_t.append(t)
             new_tsp.append(sp)

@@ -84,6 +84,12 @@ class Transition:
     def from_frame(self) -> int:
         return self.p
 
+    @classmethod
+    def from_frames(cls, source: int, target: int, from_frame: int, to_frame: int, cost: float, **kw) -> "Transition":
+        """The transition of graph.json's ``from_frame``/``to_frame`` (the one place the ±1 to
+        (p, q) is made); ``kw`` as the other attributes."""
+        return cls(source, target, int(from_frame), int(to_frame) - 1, float(cost), **kw)
+
     @property
     def skip(self) -> bool:
         """A jump within one motion (``find_skips``), not a way to another motion."""
@@ -467,7 +473,7 @@ def find_skips(
             continue
         found, aligns = pair_search(joints[a], valid[a], candidate[a], joints[a], valid[a], candidate[a], rows, cols, params, mask, J,
                                     [Query(n, tp.max_cost_per_joint, rows, cols)])[0]
-        found = sorted(c for c in found if abs(Transition(a, a, c[1], c[2], c[0]).to_frame - c[1]) >= gap)
+        found = sorted(c for c in found if abs(Transition(a, a, c[1], c[2], c[0]).to_frame - c[1]) >= gap)  # (cost, p, q)
         if not found:
             continue
         taps = model.taps(a)
