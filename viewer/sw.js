@@ -30,6 +30,7 @@ const APP_FILES = [
 	'src/playback-model.js',
 	'src/player.js',
 	'src/scanner-panel.js',
+	'src/switch-forecast.js',
 	'src/viewer-handle.js',
 	'src/viewer-package.js',
 	'src/cloud-view.js',
@@ -102,7 +103,9 @@ function marked( hit ) {
 
 }
 
-async function networkFirst( request, keep ) {
+// the answer goes to the page at once; its copy is written meanwhile (`event.waitUntil`): a block
+// waited for its cache write before, which on a busy tablet delayed every block
+async function networkFirst( event, request, keep ) {
 
 	let res;
 	try {
@@ -117,18 +120,18 @@ async function networkFirst( request, keep ) {
 
 	}
 
-	if ( res.ok && keep ) await keepCopy( request.url, res.clone() );
+	if ( res.ok && keep ) event.waitUntil( keepCopy( request.url, res.clone() ) );
 	else if ( res.status === 404 || res.status === 410 ) await forgetShare( new URL( request.url ) );
 	return res;
 
 }
 
-async function cacheFirst( request ) {
+async function cacheFirst( event, request ) {
 
 	const hit = await caches.match( request.url, { ignoreVary: true } );
 	if ( hit ) return hit;
 	const res = await fetch( request );
-	if ( res.ok ) await keepCopy( request.url, res.clone() );
+	if ( res.ok ) event.waitUntil( keepCopy( request.url, res.clone() ) );
 	return res;
 
 }
@@ -188,15 +191,15 @@ self.addEventListener( 'fetch', ( event ) => {
 	if ( url.origin !== self.location.origin ) return;
 	if ( isBlock( url ) ) {
 
-		event.respondWith( cacheFirst( request ) );
+		event.respondWith( cacheFirst( event, request ) );
 
 	} else if ( request.mode === 'navigate' || url.pathname.startsWith( '/api/v1/public/' ) ) {
 
-		event.respondWith( networkFirst( request, true ) ); // the page and its share: kept for offline replay
+		event.respondWith( networkFirst( event, request, true ) ); // the page and its share: kept for offline replay
 
 	} else if ( url.pathname.startsWith( '/api/' ) ) {
 
-		event.respondWith( networkFirst( request, false ) );
+		event.respondWith( networkFirst( event, request, false ) );
 
 	} else if ( url.pathname.startsWith( new URL( './', self.location ).pathname ) ) {
 

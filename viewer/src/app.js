@@ -12,6 +12,7 @@ import { FrameStats } from './frame-stats.js';
 import { MESSAGES, pickLanguage } from './i18n.js';
 import { ScreenWakeLock, AttractTour } from './kiosk.js';
 import { MotionButtons } from './motion-buttons.js';
+import { SwitchForecast } from './switch-forecast.js';
 import { OfflineCopy } from './offline.js';
 import { openScanner } from './scanner-panel.js';
 import { viewerHandle } from './viewer-handle.js';
@@ -81,6 +82,7 @@ class ViewerApp {
 		this.view = null;
 		this.controls = null;
 		this.follow = null; // carries the camera along as the figure wanders (floor alignment)
+		this.forecast = null; // the announcement of a tap that outran the network
 		this.buttons = new MotionButtons( $( 'motions' ), $( 'status' ), this.t );
 		this.started = false;
 		this.shownFirst = false;
@@ -205,7 +207,7 @@ class ViewerApp {
 				onManifest: ( pkg ) => this.setup( pkg, info ),
 				onBlock: ( i, pkg ) => this.blockArrived( i, pkg ),
 				// blocks by need: the current motion, then the routes a tap can start, within the budget
-				order: () => blockOrder( this.player ),
+				order: () => blockOrder( this.player, this.forecast.awaited ),
 				budgetBytes: state.budgetBytes,
 				onEvict: ( i ) => this.blockEvicted( i ),
 				onError: () => this.banner( t.networkLost ),
@@ -283,6 +285,7 @@ class ViewerApp {
 
 					this.state.lastArrival = { motion: pkg.manifest.motions[ e.motion ].id, framesPlayed: this.state.framesPlayed };
 					this.state.pending = null;
+					this.forecast.clear();
 
 				}
 
@@ -294,6 +297,7 @@ class ViewerApp {
 			},
 		} );
 		this.follow = new FigureFollow( pkg );
+		this.forecast = new SwitchForecast( pkg );
 		const controls = this.controls = new OrbitControls( this.view.camera, $( 'view' ) );
 		controls.enableDamping = false;
 		controls.screenSpacePanning = true;
@@ -376,13 +380,19 @@ class ViewerApp {
 		const { player, pkg, state } = this;
 		if ( ! player ) return;
 		const r = player.request( i );
+		// a tap that outran the network (its route's blocks are not here): announce the switch with
+		// the wait for them (switch-forecast.js), whose blocks are then fetched first
+		const loading = ! r.ok && player.pending && player.canReach( i );
+		const frames = loading ? this.forecast.announce( player, i, state.framesPlayed ) : r.frameWaitFrames;
+		if ( ! loading ) this.forecast.clear();
 		pkg.wake(); // the blocks along the new route come first
 		const name = this.buttons.name( i );
 		// the request's answer, in player steps from state.framesPlayed at the tap: until the figure
-		// shows the target's first frame (frameWaitFrames, what the status counts down), until its loop
-		// (waitFrames), until the first transition starts (firstFrames); the route's motions (ids) and
-		// transitions (indices). -1s when it cannot be reached (yet)
-		state.lastRequest = { motion: pkg.manifest.motions[ i ].id, framesPlayed: state.framesPlayed, ok: r.ok, waitFrames: r.waitFrames, waitSeconds: r.waitSeconds, frameWaitFrames: r.frameWaitFrames, frameWaitSeconds: r.ok ? r.frameWaitFrames / player.fps : - 1, firstFrames: r.firstFrames, route: r.route.map( ( k ) => pkg.manifest.motions[ k ].id ), transitions: r.transitions };
+		// shows the target's first frame (frameWaitFrames, what the status counts down; with `loading`,
+		// the forecast including blockWaitSeconds for the route's blocks), until its loop (waitFrames),
+		// until the first transition starts (firstFrames); the route's motions (ids) and transitions
+		// (indices). -1s when it cannot be reached (yet), or not foreseen
+		state.lastRequest = { motion: pkg.manifest.motions[ i ].id, framesPlayed: state.framesPlayed, ok: r.ok, loading, waitFrames: r.waitFrames, waitSeconds: r.waitSeconds, frameWaitFrames: frames, frameWaitSeconds: frames >= 0 ? frames / player.fps : - 1, blockWaitSeconds: loading && frames >= 0 ? this.forecast.blockSeconds : 0, firstFrames: r.firstFrames, route: r.route.map( ( k ) => pkg.manifest.motions[ k ].id ), transitions: r.transitions };
 		if ( ! player.canReach( i ) ) {
 
 			$( 'status' ).textContent = this.t.unreachable( name );
@@ -398,7 +408,7 @@ class ViewerApp {
 
 	updateButtons() {
 
-		if ( this.player ) this.buttons.update( this.player, this.pkg, this.state );
+		if ( this.player ) this.buttons.update( this.player, this.pkg, this.state, this.forecast );
 
 	}
 

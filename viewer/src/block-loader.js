@@ -59,7 +59,7 @@ function streamBlocks( pkg, base, fetchFn, options, n ) {
 
 	const budget = options.budgetBytes > 0 ? options.budgetBytes : Infinity;
 	const blocks = pkg.manifest.blocks;
-	const flying = new Uint8Array( blocks.length );
+	const flying = pkg.flying; // 1: on its way
 	let flyingBytes = 0;
 
 	// what a block takes once here (its bytes and colour-run index: blocks are kept as downloaded)
@@ -189,6 +189,7 @@ async function fetchBlock( pkg, base, fetchFn, options, i ) {
 	for ( ;; ) {
 
 		let data;
+		pkg.fetchStarted();
 		try {
 
 			const r = await fetchFn( url );
@@ -197,12 +198,14 @@ async function fetchBlock( pkg, base, fetchFn, options, i ) {
 
 		} catch ( err ) {
 
+			pkg.fetchEnded( 0 );
 			if ( err.status || ! options.waitRetry ) throw err;
 			await options.waitRetry( err );
 			continue;
 
 		}
 
+		pkg.fetchEnded( data.byteLength );
 		return data;
 
 	}

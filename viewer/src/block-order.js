@@ -5,13 +5,14 @@
  * The package's blocks by how soon `player` may show them (issue 16): the transition being
  * played (its splice, the frames it replaces without its own clouds, its target's blocks), the
  * current motion's blocks from the one shown onwards, the quickest route to a motion asked for
- * (the planned route first) — these `keep` blocks are never evicted — then, motion by motion in
+ * (the planned route first, then the blocks `awaited` by an announcement made while they were
+ * not here: switch-forecast.js) — these `keep` blocks are never evicted — then, motion by motion in
  * the order a tap would reach them soonest, the blocks along each one's quickest route, then the
  * rest. Reads the player's state; changes nothing.
  *
  * @returns {{ order: number[], keep: number }}
  */
-export function blockOrder( player ) {
+export function blockOrder( player, awaited = null ) {
 
 	const pkg = player.pkg;
 	const m = pkg.manifest;
@@ -71,6 +72,7 @@ export function blockOrder( player ) {
 	player.updateAnchor();
 	const a = [ player.anchorMotion, player.anchorFrame, player.anchorAhead ];
 	if ( player.planned >= 0 && player.planned < T ) pushTransition( player.planned );
+	if ( awaited ) for ( const bi of awaited ) push( bi ); // the route a tap that outran the network was promised
 	const goal = player.target >= 0 ? player.target : player.home;
 	if ( goal >= 0 && goal !== here ) {
 

@@ -65,8 +65,11 @@ export class MotionButtons {
 
 	}
 
-	/** Mark the buttons and say the switch in the status line (`state`: the viewer's state, updated). */
-	update( player, pkg, state ) {
+	/**
+	 * Mark the buttons and say the switch in the status line (`state`: the viewer's state,
+	 * updated; `forecast`: the announcement of a tap whose route is still loading, or null).
+	 */
+	update( player, pkg, state, forecast = null ) {
 
 		const t = this.t;
 		const here = player.heading;
@@ -91,13 +94,15 @@ export class MotionButtons {
 		} );
 		if ( player.pending ) {
 
-			const frames = framesToTarget( player );
+			let frames = framesToTarget( player );
+			// no plan yet: the route's blocks are on their way (a tap outran the network): say so, with
+			// the forecast when there is one
+			state.waitingForBlocks = frames === null && player.planned < 0;
+			if ( state.waitingForBlocks && forecast ) frames = forecast.remaining( player.target, state.framesPlayed );
 			state.switchIn = frames === null ? null : { frames, framesPlayed: state.framesPlayed }; // what the status says, and when
 			const s = frames === null ? null : frames / player.fps;
-			// no plan yet: the route's blocks are on their way (a tap outran the network): say so
-			state.waitingForBlocks = frames === null && player.planned < 0;
-			this.status.textContent = state.waitingForBlocks ? `${ t.switchingNow( this.pendingName ) } ${ t.loadingMotion }`
-				: s !== null && s > 0.05 ? t.switching( this.pendingName, s ) : t.switchingNow( this.pendingName );
+			const when = s !== null && s > 0.05 ? t.switching( this.pendingName, s ) : t.switchingNow( this.pendingName );
+			this.status.textContent = state.waitingForBlocks ? `${ when } ${ t.loadingMotion }` : when;
 
 		} else if ( state.phase === 'playing' ) {
 

@@ -4,6 +4,10 @@
 
 import { parseManifest, blockViews, indexBytes } from './codec.js';
 
+// arrivals the recent download rate is measured over: 32 blocks are about 7 MB of session-20
+// (1 s at 50 Mbit/s), long enough to smooth one slow block, short enough to follow the network
+const RATE_SAMPLES = 32;
+
 /**
  * A package in the page: the manifest plus the blocks that have arrived, kept as downloaded.
  *
@@ -27,8 +31,12 @@ export class ViewerPackage {
 		this.blockMemory = new Float64Array( m.blocks.length );
 		this.residentBytes = 0;
 		this.seen = new Uint8Array( m.blocks.length );
+		this.flying = new Uint8Array( m.blocks.length ); // blocks a streaming loader is fetching now
 		this.seenCount = 0;
 		this._wakers = [];
+		// the network as the loader saw it: bytes fetched and the time at least one fetch was on its way
+		// (and, for the recent rate, both at each of the last arrivals: a ring of RATE_SAMPLES)
+		this.download = { bytes: 0, busyMs: 0, since: 0, flying: 0, ring: new Float64Array( 2 * RATE_SAMPLES ), count: 0 };
 		this.closed = false;
 
 		// per motion: block index and local frame index of every stored frame (-1: not in the package)
@@ -107,6 +115,45 @@ export class ViewerPackage {
 		this.loadedCount --;
 		this.residentBytes -= this.blockMemory[ index ];
 		this.blockMemory[ index ] = 0;
+
+	}
+
+	/** Note that a fetch ended with `bytes` (0: failed) and whether none is on its way any more. */
+	fetchEnded( bytes ) {
+
+		const d = this.download;
+		const now = performance.now();
+		d.bytes += bytes;
+		if ( -- d.flying === 0 ) d.busyMs += now - d.since;
+		if ( bytes > 0 ) {
+
+			const k = 2 * ( d.count ++ % RATE_SAMPLES );
+			d.ring[ k ] = d.busyMs + ( d.flying > 0 ? now - d.since : 0 );
+			d.ring[ k + 1 ] = d.bytes;
+
+		}
+
+	}
+
+	fetchStarted() {
+
+		if ( this.download.flying ++ === 0 ) this.download.since = performance.now();
+
+	}
+
+	/**
+	 * Bytes a second the last RATE_SAMPLES blocks arrived at while fetches were on their way (the
+	 * network now, not at the start; fewer blocks, all of them; 0: nothing measured yet).
+	 */
+	downloadRate() {
+
+		const d = this.download;
+		if ( d.count === 0 ) return 0;
+		const newest = 2 * ( ( d.count - 1 ) % RATE_SAMPLES );
+		const oldest = d.count > RATE_SAMPLES ? 2 * ( d.count % RATE_SAMPLES ) : - 1;
+		const ms = d.ring[ newest ] - ( oldest >= 0 ? d.ring[ oldest ] : 0 );
+		const bytes = d.ring[ newest + 1 ] - ( oldest >= 0 ? d.ring[ oldest + 1 ] : 0 );
+		return ms > 0 ? bytes / ( ms / 1000 ) : 0;
 
 	}
 

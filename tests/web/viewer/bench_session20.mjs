@@ -11,8 +11,10 @@
 // first_frame_s: navigation start to the first drawn frame (target <= 2 s). peak_package_mb: the
 // most memory the package's resident blocks held (block bytes and decoded arrays; target <= 300 MB).
 // For every tap, the announced switch time is what the viewer says at the tap (the plan's wait
-// to the target's first frame; 0 when it cannot plan yet because the route's blocks are loading,
-// so all of such a wait counts as late); late = when the target's first frame shows minus tap
+// to the target's first frame; when the route's blocks are still loading, its forecast including
+// the wait for them, switch-forecast.js; 0 when it foresaw nothing, so all of such a wait counts
+// as late); loading_taps: taps whose route was still loading, unforeseen_taps: of those, the ones
+// without a forecast; late = when the target's first frame shows minus tap
 // time minus the announcement, in wall seconds (late_*_s) and in player steps (late_*_frames, the
 // player's own clock: a frame the machine draws late counts in seconds, not in steps); a tap that
 // the next one replaces before its target shows counts as late by the time it waited beyond its
@@ -61,6 +63,7 @@ try {
 
 			const t = v.taps[ v.taps.length - 1 ];
 			const p = k.player;
+			if ( t && t.plannedMs === null && p.planned >= 0 ) t.plannedMs = performance.now();
 			if ( t && t.shownMs === null && p.motion === t.target && p.frame >= 0 ) {
 
 				t.shownMs = performance.now();
@@ -86,8 +89,8 @@ try {
 			if ( prev && prev.shownMs === null ) prev.replacedMs = now;
 			k.request( p.manifest.motions[ target ].id );
 			const r = k.state.lastRequest;
-			v.taps.push( { target, tapMs: now, tapFrames: k.state.framesPlayed, ok: r.ok, announcedS: r.ok ? r.frameWaitSeconds : 0,
-				announcedFrames: r.ok ? r.frameWaitFrames : 0, shownMs: null, shownFrames: null, replacedMs: null } );
+			v.taps.push( { target, tapMs: now, tapFrames: k.state.framesPlayed, ok: r.ok, loading: r.loading, announcedS: Math.max( 0, r.frameWaitSeconds ),
+				announcedFrames: Math.max( 0, r.frameWaitFrames ), blockS: r.blockWaitSeconds, plannedMs: r.ok ? now : null, shownMs: null, shownFrames: null, replacedMs: null } );
 			return target;
 
 		};
@@ -119,9 +122,12 @@ try {
 		let over = 0;
 		let arrived = 0;
 		let loading = 0;
+		let unforeseen = 0;
+		const lates = []; // the taps more than 0.5 s late, printed to stderr
 		for ( const t of globalThis.__visitor.taps ) {
 
-			if ( ! t.ok ) loading ++;
+			if ( t.loading ) loading ++;
+			if ( t.loading && t.announcedFrames === 0 ) unforeseen ++;
 			let lateS;
 			let lateF = 0;
 			if ( t.shownMs !== null ) {
@@ -138,12 +144,14 @@ try {
 			}
 
 			if ( lateS > 1 ) over ++;
+			if ( lateS > 0.5 ) lates.push( { tap: ( t.tapMs / 1000 ).toFixed( 1 ), loading: t.loading, announced_s: t.announcedS.toFixed( 2 ), blocks_s: t.blockS.toFixed( 2 ),
+				planned_after_s: t.plannedMs === null ? null : ( ( t.plannedMs - t.tapMs ) / 1000 ).toFixed( 2 ), late_s: lateS.toFixed( 2 ) } );
 			worstS = Math.max( worstS, lateS );
 			worstF = Math.max( worstF, lateF );
 
 		}
 
-		return { taps: globalThis.__visitor.taps.length, arrived, over, worstS, worstF: worstF / fps, loading,
+		return { lates, taps: globalThis.__visitor.taps.length, arrived, over, worstS, worstF: worstF / fps, loading, unforeseen,
 			peak: k.state.peakResidentBytes, now: k.state.residentBytes, budget: k.state.budgetBytes, evictions: k.state.evictions,
 			blocksLoaded: k.state.blocksLoaded, blocks: k.player.manifest.blocks.length };
 
@@ -159,6 +167,7 @@ try {
 		taps: res.taps,
 		arrived: res.arrived,
 		loading_taps: res.loading,
+		unforeseen_taps: res.unforeseen,
 		late_over_1s: res.over,
 		worst_late_s: res.worstS.toFixed( 2 ),
 		worst_late_frames_s: res.worstF.toFixed( 2 ),
@@ -167,6 +176,7 @@ try {
 		build_s: made.build_s,
 		workload: JSON.stringify( made.workload ),
 	};
+	console.error( 'taps more than 0.5 s late:', JSON.stringify( res.lates ) );
 	console.log( 'viewer-session20: ' + Object.entries( fig ).map( ( [ k, v ] ) => `${ k }=${ v }` ).join( ' ' ) );
 	await context.close();
 
