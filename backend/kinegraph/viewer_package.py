@@ -275,7 +275,54 @@ def _spread3_one(v):
     return x
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True)
+def _radix_order24(codes, a, b):
+    """Stable order of 24-bit codes (what ``np.argsort(kind="stable")`` gives): three passes of
+    a least-significant-byte-first counting sort. ``a`` and ``b`` are scratch of codes' length."""
+    n = codes.shape[0]
+    for i in range(n):
+        a[i] = i
+    count = np.zeros(257, dtype=np.int64)
+    for shift in (0, 8, 16):
+        count[:] = 0
+        for i in range(n):
+            count[((codes[i] >> np.uint32(shift)) & np.uint32(0xFF)) + 1] += 1
+        for d in range(256):
+            count[d + 1] += count[d]
+        for i in range(n):
+            j = a[i]
+            d = (codes[j] >> np.uint32(shift)) & np.uint32(0xFF)
+            b[count[d]] = j
+            count[d] += 1
+        a, b = b, a
+    return a[:n]
+
+
+@numba.njit(cache=True, nogil=True)
+def _unique24_kernel(keys):
+    n = keys.shape[0]
+    o = _radix_order24(keys, np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64))
+    inv = np.empty(n, dtype=np.int64)
+    uniq = np.empty(n, dtype=np.uint32)
+    counts = np.zeros(n, dtype=np.int64)
+    u = -1
+    for t in range(n):
+        k = keys[o[t]]
+        if u < 0 or uniq[u] != k:
+            u += 1
+            uniq[u] = k
+        inv[o[t]] = u
+        counts[u] += 1
+    return uniq[: u + 1].copy(), inv, counts[: u + 1].copy()
+
+
+def _unique24(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(keys, return_inverse=True, return_counts=True)`` of keys below 2**24, by radix sort."""
+    uniq, inv, counts = _unique24_kernel(np.ascontiguousarray(keys, dtype=np.uint32))
+    return uniq, inv, counts
+
+
+@numba.njit(cache=True, nogil=True)
 def _code_frames_kernel(pts, off):
     """8-bit quantisation, Morton order and varint gaps of every frame of a block at once.
 
@@ -293,7 +340,12 @@ def _code_frames_kernel(pts, off):
     buf = np.empty(4 * P, dtype=np.uint8)
     nbytes = np.zeros(F, dtype=np.int64)
     errs = np.full(F, np.nan, dtype=np.float64)
-    for i in numba.prange(F):
+    most = 0
+    for i in range(F):
+        most = max(most, off[i + 1] - off[i])
+    tmp_a = np.empty(most, dtype=np.int64)
+    tmp_b = np.empty(most, dtype=np.int64)
+    for i in range(F):
         a = off[i]
         b = off[i + 1]
         n = b - a
@@ -335,7 +387,7 @@ def _code_frames_kernel(pts, off):
                 code |= _spread3_one(qi) << np.uint32(c)
             codes[j] = code
         errs[i] = err
-        o = np.argsort(codes, kind="mergesort")  # stable: ties keep the input order
+        o = _radix_order24(codes, tmp_a, tmp_b)  # stable: ties keep the input order
         prev = np.uint32(0)
         w = 4 * a
         for j in range(n):
@@ -419,7 +471,7 @@ def palette_colors(colors: np.ndarray, max_colors: int = 256, seed: int = 0) -> 
     """
     c = np.asarray(colors, np.uint8).reshape(-1, 3)
     key = (c[:, 0].astype(np.uint32) << 16) | (c[:, 1].astype(np.uint32) << 8) | c[:, 2]
-    uniq, inv = np.unique(key, return_inverse=True)
+    uniq, inv, _ = _unique24(key)  # np.unique's result, by radix sort (keys are 24-bit)
     ucol = np.stack([(uniq >> 16) & 255, (uniq >> 8) & 255, uniq & 255], axis=1).astype(np.uint8)
     if len(uniq) <= max_colors:
         return ucol, inv.astype(np.uint8), 0
@@ -428,7 +480,7 @@ def palette_colors(colors: np.ndarray, max_colors: int = 256, seed: int = 0) -> 
     # more colours: cluster the occupied cells of a 5-6-5 bit RGB grid (at most 65,536, weighted by
     # their point counts), starting from the most popular cells, with a few Lloyd iterations
     cell = ((c[:, 0].astype(np.uint32) >> 3) << 11) | ((c[:, 1].astype(np.uint32) >> 2) << 5) | (c[:, 2] >> 3)
-    ucell, cinv, counts = np.unique(cell, return_inverse=True, return_counts=True)
+    ucell, cinv, counts = _unique24(cell)
     means = np.stack([np.bincount(cinv, weights=c[:, k].astype(np.float64), minlength=len(ucell)) for k in range(3)], axis=1) / counts[:, None]
     if len(ucell) <= max_colors:
         centres, assign = means, np.arange(len(ucell))

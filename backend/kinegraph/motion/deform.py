@@ -436,6 +436,77 @@ def _ldl_solve(Lp, Li, Lx, D, n, b):
     return x
 
 
+@numba.njit(cache=True, nogil=True)
+def _node_graph(indptr, indices, n, block):
+    """(N, N) bool: nodes coupled by an entry of the CSC pattern (indptr, indices)."""
+    N = n // block
+    adj = np.zeros((N, N), dtype=np.bool_)
+    for c in range(n):
+        for p in range(indptr[c], indptr[c + 1]):
+            adj[indices[p] // block, c // block] = True
+    return adj
+
+
+@numba.njit(cache=True, nogil=True)
+def _union_pattern(indptr, indices, perm, iperm, n, brows, bcols):
+    """CSC pattern (rows unsorted) of A_lin + blocks + diagonal, permuted by ``perm``, and where
+    each A_lin entry, each block entry (``brows[node, e]``, ``bcols[node, e]``) and each
+    diagonal entry (by original index) lands in it."""
+    N, E = brows.shape
+    # block entries by column: for column c, the entries e of its node whose column is c
+    cap = indptr[n] + N * E + n
+    Ai = np.empty(cap, dtype=np.int64)
+    Ap = np.zeros(n + 1, dtype=np.int64)
+    mark = np.full(n, -1, dtype=np.int64)
+    where = np.empty(n, dtype=np.int64)
+    pos_lin = np.empty(indptr[n], dtype=np.int64)
+    pos_blocks = np.empty(N * E, dtype=np.int64)
+    pos_diag = np.empty(n, dtype=np.int64)
+    bstart = np.zeros(n + 1, dtype=np.int64)
+    for node in range(N):
+        for e in range(E):
+            bstart[bcols[node, e] + 1] += 1
+    for c in range(n):
+        bstart[c + 1] += bstart[c]
+    fill = bstart[:n].copy()
+    bent = np.empty(N * E, dtype=np.int64)
+    for node in range(N):
+        for e in range(E):
+            c = bcols[node, e]
+            bent[fill[c]] = node * E + e
+            fill[c] += 1
+    w = 0
+    for j in range(n):
+        c = perm[j]
+        Ap[j] = w
+        for p in range(indptr[c], indptr[c + 1]):
+            r = iperm[indices[p]]
+            if mark[r] != j:
+                mark[r] = j
+                where[r] = w
+                Ai[w] = r
+                w += 1
+            pos_lin[p] = where[r]
+        for q in range(bstart[c], bstart[c + 1]):
+            t = bent[q]
+            r = iperm[brows[t // E, t % E]]
+            if mark[r] != j:
+                mark[r] = j
+                where[r] = w
+                Ai[w] = r
+                w += 1
+            pos_blocks[t] = where[r]
+        r = j
+        if mark[r] != j:
+            mark[r] = j
+            where[r] = w
+            Ai[w] = r
+            w += 1
+        pos_diag[c] = where[r]
+    Ap[n] = w
+    return Ap, Ai[:w].copy(), pos_lin, pos_blocks, pos_diag
+
+
 class _SPDSolver:
     """Solves (A_lin + blocks + lam I) x = b, the normal equations of one frame's iterations.
 
@@ -449,29 +520,18 @@ class _SPDSolver:
     def __init__(self, A_lin: sp.csr_matrix, bi: np.ndarray, bj: np.ndarray, block: int = 12):
         n = A_lin.shape[0]
         N = n // block
-        lin = A_lin.tocoo()
-        br, bc = bi.ravel(), bj.ravel()
-        adj = np.zeros((N, N), dtype=np.bool_)
-        adj[lin.row // block, lin.col // block] = True
-        nodes = _min_degree_nodes(adj)
+        lin = A_lin.tocsc()
+        lin.sum_duplicates()
+        indptr, indices = lin.indptr.astype(np.int64), lin.indices.astype(np.int64)
+        nodes = _min_degree_nodes(_node_graph(indptr, indices, n, block))
         perm = (block * nodes[:, None] + np.arange(block)[None, :]).ravel().astype(np.int64)
         iperm = np.empty(n, np.int64)
         iperm[perm] = np.arange(n)
-        # the union pattern, permuted, as sorted keys col * n + row of its CSC storage
-        rows = np.concatenate([iperm[lin.row], iperm[br], np.arange(n)])
-        cols = np.concatenate([iperm[lin.col], iperm[bc], np.arange(n)])
-        keys = np.sort(cols.astype(np.int64) * n + rows)
-        keys = keys[np.concatenate(([True], keys[1:] != keys[:-1]))]
-        self.Ai = (keys % n).astype(np.int64)
-        self.Ap = np.searchsorted(keys // n, np.arange(n + 1)).astype(np.int64)
-
-        def pos(r, c):
-            return np.searchsorted(keys, iperm[c].astype(np.int64) * n + iperm[r])
-
-        self.base = np.zeros(len(keys))
-        self.base[pos(lin.row, lin.col)] = lin.data
-        self.pos_blocks = pos(br, bc)
-        self.pos_diag = pos(np.arange(n), np.arange(n))
+        rows = np.ascontiguousarray(bi, dtype=np.int64).reshape(N, -1)
+        cols = np.ascontiguousarray(bj, dtype=np.int64).reshape(N, -1)
+        self.Ap, self.Ai, pos_lin, self.pos_blocks, self.pos_diag = _union_pattern(indptr, indices, perm, iperm, n, rows, cols)
+        self.base = np.zeros(len(self.Ai))
+        self.base[pos_lin] = lin.data
         self.perm, self.n = perm, n
         self.parent, self.Lp = _ldl_symbolic(self.Ap, self.Ai, n)
 

@@ -297,6 +297,8 @@ def _fit_grid_kernel(subsets, sub_shift, skels, masks, skel_shift, bones, use_bo
 #: is) of a cluster's leader share it; measured on session-20 and paper-4 (docs/method.md
 #: "Sessions at scale"): smaller leaves too many leaders to score, larger bounds too loosely
 CLUSTER_RADIUS = 0.05
+#: leaders within this many metres of a top leader share it (the search's second level)
+TOP_RADIUS = 0.3
 #: slack (m) on the pruning bound for float32 rounding of the distances and displacements
 #: (about 1e-7 m at body scale): an exemplar is skipped only when it is certainly worse
 _BOUND_SLACK = 1e-4
@@ -365,85 +367,121 @@ def _topk_insert(vals, idx, v, s):
     idx[m] = s
 
 
+@numba.njit(cache=True, nogil=True)
+def _score(subsets, q, n, sub_shift, skels, masks, skel_shift, s, bones, use_bones, prim):
+    K = _prims(skels[s], masks[s], bones, use_bones, sub_shift[q, 0] - skel_shift[s, 0],
+               sub_shift[q, 1] - skel_shift[s, 1], sub_shift[q, 2] - skel_shift[s, 2], prim)
+    v = _mean_dist(subsets[q], 0, n, 1, prim, K, use_bones)
+    return v if np.isfinite(v) else np.inf
+
+
 @numba.njit(parallel=True, cache=True, nogil=True)
-def _coarse_topk_kernel(subsets, sub_shift, skels, masks, skel_shift, bones, use_bones, leaders, members_start,
-                        members, disp, radius, k):
+def _coarse_topk_kernel(subsets, sub_shift, skels, masks, skel_shift, bones, use_bones, tops, top_start, top_leaders,
+                        top_disp, top_reach, members_start, members, disp, radius, k):
     """The ``k`` exemplars of least coarse fit error per point subset, and those errors.
 
     Exactly the ``k`` smallest entries of the full (Q, S) grid ``_fit_grid_kernel`` would give
-    (ties aside): every cluster leader is scored, and a member s of leader c is scored unless
-    ``err(c) - disp[s]`` already exceeds the k-th best error found (the distance of a point to
-    skeleton s is within disp[s] of its distance to skeleton c, so s cannot rank among the best).
-    ``members[members_start[li]:members_start[li + 1]]`` are leader li's members (itself excluded);
-    ``radius[li]`` their largest displacement. Unscored or undefined entries are -1 / inf.
+    (ties aside). Exemplars form two levels of clusters: a member s of leader c lies within
+    ``disp[s]`` of it (largest joint displacement), a leader within ``top_disp`` of its top
+    leader. The distance of a point to skeleton s is within disp[s] of its distance to c, so
+    ``err(c) - disp[s]`` bounds err(s) from below; s is scored only when that bound does not
+    exceed the k-th best error found so far (likewise a leader and its members by their top
+    leader's error less ``top_disp`` and their reach ``radius``). Top leaders are scored first,
+    their clusters visited best bound first. Unscored or undefined entries are -1 / inf.
     """
     Q = subsets.shape[0]
     n = subsets.shape[1]
-    L = leaders.shape[0]
+    T = tops.shape[0]
     KM = max(bones.shape[0], skels.shape[1])
     out_i = np.full((Q, k), -1, dtype=np.int64)
     out_v = np.full((Q, k), np.inf, dtype=np.float64)
     for q in numba.prange(Q):
         prim = np.empty((KM, 7), dtype=np.float32)
-        lv = np.empty(L, dtype=np.float64)
+        tv_ = np.empty(T, dtype=np.float64)
+        lb = np.empty(T, dtype=np.float64)
         tv = np.full(k, np.inf, dtype=np.float64)
         ti = np.full(k, -1, dtype=np.int64)
-        for li in range(L):
-            s = leaders[li]
-            K = _prims(skels[s], masks[s], bones, use_bones, sub_shift[q, 0] - skel_shift[s, 0],
-                       sub_shift[q, 1] - skel_shift[s, 1], sub_shift[q, 2] - skel_shift[s, 2], prim)
-            v = _mean_dist(subsets[q], 0, n, 1, prim, K, use_bones)
-            if not np.isfinite(v):
-                v = np.inf
-            lv[li] = v
-            _topk_insert(tv, ti, v, s)
-        # clusters by their bound, best first: the k-th best error falls fast and prunes the rest
-        lb = np.empty(L, dtype=np.float64)
-        for li in range(L):
-            lb[li] = lv[li] - radius[li]
+        for t in range(T):
+            v = _score(subsets, q, n, sub_shift, skels, masks, skel_shift, tops[t], bones, use_bones, prim)
+            tv_[t] = v
+            lb[t] = v - top_reach[t]
+            _topk_insert(tv, ti, v, tops[t])
         order = np.argsort(lb)
-        for oi in range(L):
-            li = order[oi]
-            if lb[li] > tv[k - 1] + _BOUND_SLACK:
+        for oi in range(T):
+            t = order[oi]
+            if lb[t] > tv[k - 1] + _BOUND_SLACK:
                 break
-            for mi in range(members_start[li], members_start[li + 1]):
-                s = members[mi]
-                if lv[li] - disp[s] > tv[k - 1] + _BOUND_SLACK:
-                    continue
-                K = _prims(skels[s], masks[s], bones, use_bones, sub_shift[q, 0] - skel_shift[s, 0],
-                           sub_shift[q, 1] - skel_shift[s, 1], sub_shift[q, 2] - skel_shift[s, 2], prim)
-                v = _mean_dist(subsets[q], 0, n, 1, prim, K, use_bones)
-                if not np.isfinite(v):
-                    v = np.inf
-                _topk_insert(tv, ti, v, s)
+            for u in range(top_start[t], top_start[t + 1]):
+                s0 = top_leaders[u]
+                if s0 == tops[t]:
+                    lv = tv_[t]
+                else:
+                    if tv_[t] - top_disp[u] - radius[u] > tv[k - 1] + _BOUND_SLACK:
+                        continue
+                    lv = _score(subsets, q, n, sub_shift, skels, masks, skel_shift, s0, bones, use_bones, prim)
+                    _topk_insert(tv, ti, lv, s0)
+                for mi in range(members_start[u], members_start[u + 1]):
+                    s = members[mi]
+                    if lv - disp[s] > tv[k - 1] + _BOUND_SLACK:
+                        continue
+                    v = _score(subsets, q, n, sub_shift, skels, masks, skel_shift, s, bones, use_bones, prim)
+                    _topk_insert(tv, ti, v, s)
         for m in range(k):
             out_i[q, m] = ti[m]
             out_v[q, m] = tv[m]
     return out_i, out_v
 
 
-class _ExemplarIndex:
-    """Exemplar skeletons grouped by pose for the coarse search (``_coarse_topk_kernel``)."""
+def _group(leader: np.ndarray, disp: np.ndarray, among: np.ndarray):
+    """Clusters of ``_leader_clusters`` over the items ``among`` (leader and disp are indexed
+    like ``among``): the leaders (as items), and per leader slot its members (items) in CSR form."""
+    own = leader == np.arange(len(leader))
+    heads = np.flatnonzero(own)
+    slot = np.full(len(leader), -1, np.int64)
+    slot[heads] = np.arange(len(heads))
+    rest = np.flatnonzero(~own)
+    order = rest[np.argsort(slot[leader[rest]], kind="stable")]
+    counts = np.bincount(slot[leader[rest]], minlength=len(heads))
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    reach = np.zeros(len(heads), np.float32)
+    if len(rest):
+        np.maximum.at(reach, slot[leader[rest]], disp[rest])
+    return among[heads].astype(np.int64), among[order].astype(np.int64), start, reach, slot
 
-    def __init__(self, skels: np.ndarray, masks: np.ndarray, shift: np.ndarray, radius: float = CLUSTER_RADIUS):
+
+class _ExemplarIndex:
+    """Exemplar skeletons grouped by pose in two levels for the coarse search (``_coarse_topk_kernel``):
+    members within ``radius`` of a leader, leaders within ``TOP_RADIUS`` of a top leader."""
+
+    def __init__(self, skels: np.ndarray, masks: np.ndarray, shift: np.ndarray, radius: float = CLUSTER_RADIUS,
+                 top_radius: float | None = None):
         self.skels, self.masks, self.shift = skels, masks, shift
+        top_radius = TOP_RADIUS if top_radius is None else top_radius
         leader, disp = _leader_clusters(skels, masks, shift, np.float32(radius))
         self.disp = disp
-        self.leaders = np.flatnonzero(leader == np.arange(len(leader))).astype(np.int64)
-        slot = np.full(len(leader), -1, np.int64)
-        slot[self.leaders] = np.arange(len(self.leaders))
-        nonlead = np.flatnonzero(leader != np.arange(len(leader)))
-        order = nonlead[np.argsort(slot[leader[nonlead]], kind="stable")]
-        self.members = order.astype(np.int64)
-        counts = np.bincount(slot[leader[nonlead]], minlength=len(self.leaders))
+        S = len(skels)
+        leaders, members, mstart, reach, _ = _group(leader, disp, np.arange(S))
+        self.leaders = leaders
+        # the leaders' own clusters, ordered by their top leader
+        tl, tdisp = _leader_clusters(skels[leaders], masks[leaders], shift[leaders], np.float32(max(top_radius, radius)))
+        tops, _, _, _, tslot = _group(tl, tdisp, leaders)
+        top_of = tslot[tl]  # the top slot of each leader slot
+        by_top = np.argsort(top_of, kind="stable")  # leader slots grouped by top, each top's own first
+        self.tops = tops
+        self.top_start = np.concatenate([[0], np.cumsum(np.bincount(top_of, minlength=len(tops)))]).astype(np.int64)
+        self.top_leaders = leaders[by_top]
+        self.top_disp = tdisp[by_top].astype(np.float32)
+        self.radius = reach[by_top]
+        self.top_reach = np.zeros(len(tops), np.float32)
+        np.maximum.at(self.top_reach, top_of[by_top], self.top_disp + self.radius)
+        counts = np.diff(mstart)[by_top]
         self.members_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        self.radius = np.zeros(len(self.leaders), np.float32)
-        if len(nonlead):
-            np.maximum.at(self.radius, slot[leader[nonlead]], disp[nonlead])
+        self.members = np.concatenate([members[mstart[i] : mstart[i + 1]] for i in by_top]) if len(members) else members
 
     def topk(self, subsets, sub_shift, bones, use_bones, k):
         return _coarse_topk_kernel(subsets, sub_shift, self.skels, self.masks, self.shift, bones, use_bones,
-                                   self.leaders, self.members_start, self.members, self.disp, self.radius, int(k))
+                                   self.tops, self.top_start, self.top_leaders, self.top_disp, self.top_reach,
+                                   self.members_start, self.members, self.disp, self.radius, int(k))
 
 
 # ---------------------------------------------------------------------------------- helpers

@@ -134,3 +134,17 @@ def test_block_coder_writes_the_bytes_of_the_frame_functions(prepared):
             assert np.isnan(errs[i])
         else:
             assert float(np.float32(errs[i])) == ref_err
+
+
+def test_radix_unique_is_numpys_unique():
+    from kinegraph.viewer_package import _unique24
+
+    rng = np.random.default_rng(9)
+    for keys in (rng.integers(0, 1 << 24, 5000), rng.integers(0, 40, 3000), np.zeros(1, np.int64), np.zeros(0, np.int64),
+                 np.array([(1 << 24) - 1, 0, 5, 5, (1 << 24) - 1])):
+        keys = keys.astype(np.uint32)
+        u, inv, cnt = _unique24(keys)
+        ru, rinv, rcnt = np.unique(keys, return_inverse=True, return_counts=True)
+        np.testing.assert_array_equal(u, ru)
+        np.testing.assert_array_equal(inv, rinv.ravel())
+        np.testing.assert_array_equal(cnt, rcnt)
