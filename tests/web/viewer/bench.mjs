@@ -22,7 +22,7 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { PYTHON, HERE } from './fixture.mjs';
 import { startServer } from './server.mjs';
-import { launch, tabletContext } from './browser.mjs';
+import { launch, throttledTablet } from './browser.mjs';
 
 const quick = process.argv.includes( '--quick' );
 // --trace=FILE: also record a Chrome trace (CDP Tracing, timeline + V8 GC) of the measured frames,
@@ -38,14 +38,7 @@ try {
 	const token = 'tok_bench_0123456789abcdef';
 	server = await startServer( { [ token ]: { dir, name: 'paper-4', motions: made.motions.map( ( id ) => ( { id, name: id } ) ) } } );
 	browser = await launch();
-	const context = await tabletContext( browser );
-	const page = await context.newPage();
-	const cdp = await context.newCDPSession( page );
-	await cdp.send( 'Network.enable' );
-	await cdp.send( 'Network.emulateNetworkConditions', { offline: false, latency: 20, downloadThroughput: 50e6 / 8, uploadThroughput: 50e6 / 8 } );
-	await page.goto( `${ server.url }/v/${ token }` );
-	await page.waitForFunction( () => globalThis.kinegraph && globalThis.kinegraph.state.firstFrameMs !== null, null, { timeout: 60000 } );
-	await page.waitForFunction( () => globalThis.kinegraph.state.phase === 'playing', null, { timeout: 60000 } );
+	const { context, page, cdp } = await throttledTablet( browser, `${ server.url }/v/${ token }` );
 	const first = await page.evaluate( () => ( { first: globalThis.kinegraph.state.firstFrameMs, playing: globalThis.kinegraph.state.playingMs } ) );
 	// per-frame figures from playback start: blocks still arriving (decode, GPU setup) and
 	// transitions (switches every 0.7 s) are inside the measured frames, then 6 more switches

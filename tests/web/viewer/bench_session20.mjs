@@ -25,7 +25,7 @@ import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { PYTHON, HERE } from './fixture.mjs';
 import { startServer } from './server.mjs';
-import { launch, tabletContext } from './browser.mjs';
+import { launch, throttledTablet } from './browser.mjs';
 
 const quick = process.argv.includes( '--quick' );
 const minArg = process.argv.find( ( a ) => a.startsWith( '--minutes=' ) );
@@ -45,14 +45,7 @@ try {
 	const token = 'tok_bench20_0123456789abcdef';
 	server = await startServer( { [ token ]: { dir, name: 'session-20', motions: made.motions.map( ( id ) => ( { id, name: id } ) ) } } );
 	browser = await launch();
-	const context = await tabletContext( browser );
-	const page = await context.newPage();
-	const cdp = await context.newCDPSession( page );
-	await cdp.send( 'Network.enable' );
-	await cdp.send( 'Network.emulateNetworkConditions', { offline: false, latency: 20, downloadThroughput: 50e6 / 8, uploadThroughput: 50e6 / 8 } );
-	await page.goto( `${ server.url }/v/${ token }?attract=0` );
-	await page.waitForFunction( () => globalThis.kinegraph && globalThis.kinegraph.state.firstFrameMs !== null, null, { timeout: 120000 } );
-	await page.waitForFunction( () => globalThis.kinegraph.state.phase === 'playing', null, { timeout: 120000 } );
+	const { context, page } = await throttledTablet( browser, `${ server.url }/v/${ token }?attract=0`, 120000 );
 	const first = await page.evaluate( () => globalThis.kinegraph.state.firstFrameMs );
 	// the visitor, in the page: each animation frame notes when a tap's target shows its first frame
 	await page.evaluate( () => {

@@ -4,6 +4,7 @@ import { mkdtempSync, readFileSync, rmSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, dirname, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { loadPackage } from '../../../viewer/src/block-loader.js';
 
 export const HERE = dirname( fileURLToPath( import.meta.url ) );
 export const REPO = resolve( HERE, '..', '..', '..' );
@@ -37,5 +38,23 @@ export function folderFetch( dir ) {
 		};
 
 	};
+
+}
+
+/**
+ * The fixture package of a test file, loaded whole: `before` makes it, `after` removes it (the
+ * node:test hooks); `.fx` and `.pkg` are set once the tests run.
+ */
+export function wholeFixture( { before, after }, points = 2000 ) {
+
+	const held = { fx: null, pkg: null };
+	before( async () => {
+
+		held.fx = makeFixture( points );
+		held.pkg = await loadPackage( 'pkg/', { fetch: folderFetch( held.fx.dir ) } );
+
+	} );
+	after( () => held.fx && held.fx.cleanup() );
+	return held;
 
 }

@@ -3,29 +3,19 @@
 // as foreseen the figure shows the target at the announced step, not later.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { makeFixture, folderFetch } from './fixture.mjs';
-import { loadPackage, GraphPlayer, ViewerPackage, blockOrder } from '../../../viewer/src/player.js';
+import { wholeFixture } from './fixture.mjs';
+import { GraphPlayer, ViewerPackage, blockOrder } from '../../../viewer/src/player.js';
 import { SwitchForecast } from '../../../viewer/src/switch-forecast.js';
 
-let fx;
-let whole;
-
-before( async () => {
-
-	fx = makeFixture( 2000 );
-	whole = await loadPackage( 'pkg/', { fetch: folderFetch( fx.dir ) } );
-
-} );
-
-after( () => fx && fx.cleanup() );
+const fixture = wholeFixture( { before, after } );
 
 // a package holding only the start motion's blocks (what a tablet has right after the first frames),
 // the network measured at `rate` bytes a second over `bytes` fetched
 function partial( rate, bytes = 1e6 ) {
 
-	const p = new ViewerPackage( whole.manifest );
+	const p = new ViewerPackage( fixture.pkg.manifest );
 	const start = new GraphPlayer( p ).motion;
-	for ( const bi of p.motionBlocks( start ) ) p.setBlock( bi, whole.blocks[ bi ].bytes );
+	for ( const bi of p.motionBlocks( start ) ) p.setBlock( bi, fixture.pkg.blocks[ bi ].bytes );
 	p.download.bytes = bytes;
 	p.download.busyMs = 1000 * bytes / rate;
 	p.download.ring.set( [ p.download.busyMs, bytes ] );
@@ -61,7 +51,7 @@ test( 'the announcement holds when the blocks arrive as foreseen, at any rate an
 
 				if ( s === steps + 1 ) {
 
-					for ( const bi of forecast.awaited ) pkg.setBlock( bi, whole.blocks[ bi ].bytes );
+					for ( const bi of forecast.awaited ) pkg.setBlock( bi, fixture.pkg.blocks[ bi ].bytes );
 					player.replan();
 
 				}

@@ -1,20 +1,10 @@
 // Blocks by need (issue 16, item 3): loadPackage with `order` (blockOrder) and a memory budget.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { makeFixture, folderFetch } from './fixture.mjs';
+import { folderFetch, wholeFixture } from './fixture.mjs';
 import { loadPackage, GraphPlayer, blockOrder } from '../../../viewer/src/player.js';
 
-let fx;
-let whole;
-
-before( async () => {
-
-	fx = makeFixture( 2000 );
-	whole = await loadPackage( 'pkg/', { fetch: folderFetch( fx.dir ) } );
-
-} );
-
-after( () => fx && fx.cleanup() );
+const fixture = wholeFixture( { before, after } );
 
 // a fetch that counts what was asked for
 function counting( dir ) {
@@ -32,32 +22,32 @@ function counting( dir ) {
 
 test( 'the order lists every block once, the current motion first, and keeps what the figure is playing', () => {
 
-	const player = new GraphPlayer( whole );
+	const player = new GraphPlayer( fixture.pkg );
 	const { order, keep } = blockOrder( player );
-	assert.equal( order.length, whole.manifest.blocks.length );
+	assert.equal( order.length, fixture.pkg.manifest.blocks.length );
 	assert.equal( new Set( order ).size, order.length );
-	const own = new Set( whole.motionBlocks( player.motion ) );
+	const own = new Set( fixture.pkg.motionBlocks( player.motion ) );
 	assert.ok( keep >= own.size );
 	for ( const bi of own ) assert.ok( order.indexOf( bi ) < keep, `block ${ bi } of the current motion is kept` );
 	// a request puts its route's blocks among the kept ones, before the other motions'
-	const b = whole.manifest.motions.findIndex( ( _, i ) => i !== player.motion && player.canReach( i ) );
+	const b = fixture.pkg.manifest.motions.findIndex( ( _, i ) => i !== player.motion && player.canReach( i ) );
 	player.request( b );
 	const after = blockOrder( player );
-	for ( const bi of whole.motionBlocks( b ) ) assert.ok( after.order.indexOf( bi ) < after.keep, `block ${ bi } of the motion asked for is kept` );
+	for ( const bi of fixture.pkg.motionBlocks( b ) ) assert.ok( after.order.indexOf( bi ) < after.keep, `block ${ bi } of the motion asked for is kept` );
 
 } );
 
 test( 'a budget smaller than the package: only the blocks the figure needs are fetched, and a tap whose route fits is reached', async () => {
 
-	const biggest = Math.max( ...whole.blockMemory );
+	const biggest = Math.max( ...fixture.pkg.blockMemory );
 	// the blocks kept for the quickest tap from the start (its route and the start motion's)
-	const p0 = new GraphPlayer( whole );
-	const b = whole.manifest.motions.findIndex( ( _, i ) => i !== p0.motion && p0.canReach( i ) );
+	const p0 = new GraphPlayer( fixture.pkg );
+	const b = fixture.pkg.manifest.motions.findIndex( ( _, i ) => i !== p0.motion && p0.canReach( i ) );
 	p0.request( b );
 	const k0 = blockOrder( p0 );
-	const budget = k0.order.slice( 0, k0.keep ).reduce( ( sum, bi ) => sum + whole.blockMemory[ bi ], 0 ) + biggest;
-	assert.ok( budget < whole.residentBytes, 'the fixture package is larger than the budget' );
-	const { asked, fetch } = counting( fx.dir );
+	const budget = k0.order.slice( 0, k0.keep ).reduce( ( sum, bi ) => sum + fixture.pkg.blockMemory[ bi ], 0 ) + biggest;
+	assert.ok( budget < fixture.pkg.residentBytes, 'the fixture package is larger than the budget' );
+	const { asked, fetch } = counting( fixture.fx.dir );
 	let player = null;
 	let pkg = null;
 	let peak = 0;
@@ -84,8 +74,8 @@ test( 'a budget smaller than the package: only the blocks the figure needs are f
 			},
 		} );
 		// the blocks the figure plays first (the start motion's, its loop's splice) came first
-		const start = blockOrder( new GraphPlayer( whole ) );
-		const first = start.order.slice( 0, start.keep ).map( ( bi ) => whole.manifest.blocks[ bi ].file );
+		const start = blockOrder( new GraphPlayer( fixture.pkg ) );
+		const first = start.order.slice( 0, start.keep ).map( ( bi ) => fixture.pkg.manifest.blocks[ bi ].file );
 		assert.equal( asked[ 0 ], 'manifest.json' );
 		assert.deepEqual( new Set( asked.slice( 1, 1 + first.length ) ), new Set( first ) );
 		assert.ok( pkg.motionReady( player.motion ) );
@@ -120,14 +110,14 @@ test( 'a budget smaller than the package: only the blocks the figure needs are f
 
 test( 'when the order changes, blocks now needed later are evicted to make room and fetched again when needed again', async () => {
 
-	const B = whole.manifest.blocks.length;
-	const biggest = Math.max( ...whole.blockMemory );
-	const budget = Math.ceil( whole.residentBytes / 2 );
+	const B = fixture.pkg.manifest.blocks.length;
+	const biggest = Math.max( ...fixture.pkg.blockMemory );
+	const budget = Math.ceil( fixture.pkg.residentBytes / 2 );
 	const forward = { order: [ ...Array( B ).keys() ], keep: 1 };
 	const backward = { order: [ ...Array( B ).keys() ].reverse(), keep: 1 };
 	let current = forward;
 	const evicted = [];
-	const { asked, fetch } = counting( fx.dir );
+	const { asked, fetch } = counting( fixture.fx.dir );
 	let pkg = null;
 	let peak = 0;
 	try {
@@ -154,7 +144,7 @@ test( 'when the order changes, blocks now needed later are evicted to make room 
 		pkg.wake();
 		for ( let k = 0; k < 1000 && ! pkg.hasBlock( 0 ); k ++ ) await new Promise( ( resolve ) => setImmediate( resolve ) );
 		assert.ok( pkg.hasBlock( 0 ) );
-		assert.ok( asked.length > again && asked.slice( again ).includes( whole.manifest.blocks[ firstHalf[ firstHalf.length - 1 ] ].file ) || pkg.hasBlock( firstHalf[ 0 ] ) );
+		assert.ok( asked.length > again && asked.slice( again ).includes( fixture.pkg.manifest.blocks[ firstHalf[ firstHalf.length - 1 ] ].file ) || pkg.hasBlock( firstHalf[ 0 ] ) );
 
 	} finally {
 
