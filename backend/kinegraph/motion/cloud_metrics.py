@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -298,13 +299,12 @@ def cloud_quality(
             summary["fit_shown_after"] = {**fit_summary(a, np.inf), "above_share": float(np.mean(np.concatenate(above_a))) if a.size else float("nan")}
     ref = chamfer_reference([m for m in repaired if m.has_cloud], max_points=max_points)
     summary["chamfer_reference_m"] = ref
-    per: list[dict | None] = []
-    gb, ga, fsb, fsa, res, dis = [], [], [], [], [], []
     motions = repaired
-    for s, c in zip(splices, clouds):
+
+    def junction(sc) -> dict | None:
+        s, c = sc
         if s is None or len(s.replaced) == 0 or not all(motions[int(mi)].has_cloud for mi in np.asarray(s.replaced)[:, 0]):
-            per.append(None)
-            continue
+            return None
         # without deformed clouds (deformation off) only the "before" figures exist
         g0, g1 = _junction_gaps(junction_clouds(motions, s), junction_clouds(motions, s, c.clouds) if c is not None else None,
                                 ref, max_points)
@@ -317,7 +317,7 @@ def cloud_quality(
             if c is not None:
                 f1.append(fit_error_to_skeletons(_thin(c.cloud(k), max_points), sk, distance=distance, bones=bones)[0])
         reps = [r for r in c.reports if r is not None] if c is not None else []
-        item = {
+        return {
             "shape_gap_before": g0,
             "shape_gap_after": g1,
             "fit_spliced_before": float(np.nanmean(f0)) if f0 else float("nan"),
@@ -325,9 +325,22 @@ def cloud_quality(
             "handle_residual_mean": float(np.mean([r.handle_residual_mean for r in reps])) if reps else float("nan"),
             "edge_distortion_mean": float(np.mean([r.edge_distortion_mean for r in reps])) if reps else float("nan"),
         }
-        per.append(item)
-        gb.append(g0); ga.append(g1); fsb.append(item["fit_spliced_before"]); fsa.append(item["fit_spliced_after"])
-        res.append(item["handle_residual_mean"]); dis.append(item["edge_distortion_mean"])
+
+    # junctions two at a time: the k-d trees (scipy) and the fit kernels (numba) run without the
+    # GIL; results in junction order, the same figures as one at a time
+    pairs = list(zip(splices, clouds))
+    if len(pairs) >= 8:
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            per: list[dict | None] = list(pool.map(junction, pairs))
+    else:
+        per = [junction(p) for p in pairs]
+    done = [item for item in per if item is not None]
+    gb = [i["shape_gap_before"] for i in done]
+    ga = [i["shape_gap_after"] for i in done]
+    fsb = [i["fit_spliced_before"] for i in done]
+    fsa = [i["fit_spliced_after"] for i in done]
+    res = [i["handle_residual_mean"] for i in done]
+    dis = [i["edge_distortion_mean"] for i in done]
     summary["shape_gap_before"] = summarize(gb)
     summary["shape_gap_after"] = summarize(ga)
     summary["fit_spliced_before"] = summarize(fsb)

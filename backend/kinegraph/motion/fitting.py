@@ -18,6 +18,13 @@ sample); at the default 4,096 of 20,000 points the mean moves by about a millime
 the 0.1 m threshold. Exemplar search is coarse-to-fine: ``coarse_points`` random points rank
 every exemplar, then the best ``fine_candidates`` are scored like the fit error itself.
 Set ``fit_points=0`` for the exact mean over every point.
+
+The coarse ranking finds the best ``fine_candidates`` exactly without scoring every exemplar:
+exemplars are grouped by pose (``_ExemplarIndex``: members within ``CLUSTER_RADIUS`` of a
+leader, leaders within ``TOP_RADIUS`` of a top leader, by the largest joint displacement), and
+as a point's distance to a skeleton moves by at most that displacement when the skeleton does,
+a cluster whose leader already scores worse than the best found by more than its radius holds
+no better exemplar (``_coarse_topk_kernel``).
 """
 
 from __future__ import annotations
@@ -294,10 +301,13 @@ def _fit_grid_kernel(subsets, sub_shift, skels, masks, skel_shift, bones, use_bo
 
 
 #: exemplars within this many metres (largest joint displacement, root-aligned when the search
-#: is) of a cluster's leader share it; measured on session-20 and paper-4 (docs/method.md
-#: "Sessions at scale"): smaller leaves too many leaders to score, larger bounds too loosely
+#: is) of a cluster's leader share it. Measured on paper-4 (one motion's suspects, 3,550
+#: exemplars): exemplars scored at least 0.03 m: 1,736 leaders + 263, 0.05 m: 488 + 708,
+#: 0.1 m: 169 + 1,400; on session-20's 8,000 exemplars 0.05 m leaves 2,706 leaders
 CLUSTER_RADIUS = 0.05
-#: leaders within this many metres of a top leader share it (the search's second level)
+#: leaders within this many metres of a top leader share it (the search's second level).
+#: Session-20, one motion's 162 suspects, CPU of the coarse stage: full grid 2.6-2.7 s; two
+#: levels 0.75 s (0.1 m, 1,274 tops), 0.51-0.70 s (0.15 m, 795), 0.61 s (0.2 m), 0.45 s (0.3 m, 210)
 TOP_RADIUS = 0.3
 #: slack (m) on the pruning bound for float32 rounding of the distances and displacements
 #: (about 1e-7 m at body scale): an exemplar is skipped only when it is certainly worse
