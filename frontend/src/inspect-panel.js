@@ -107,7 +107,8 @@ export class InspectPanel {
 		if ( typeof q.oneshot_latency_median_s === 'number' ) figure( 'oneshot-latency', t( 'figure', t( 'latencyOneshot' ), t( 'medianWorst', f2( q.oneshot_latency_median_s ), f2( q.oneshot_latency_worst_s ) ) ) );
 		const bridges = g.transitions.filter( ( e ) => bridgeKind( e ) );
 		const joins = bridges.filter( ( e ) => bridgeKind( e ) === 'join' ).length;
-		figure( 'bridges', bridges.length ? `${ t( 'bridgesCount', bridges.length, g.transitions.length, joins, bridges.length - joins ) } · ${ t( 'bridgesJerk', f2( sj.bridges_after_max ) ) }` : t( 'bridgesNone' ) );
+		const between = g.transitions.filter( ( e ) => e.from !== e.to ).length; // skips stay in their motion
+		figure( 'bridges', bridges.length ? `${ t( 'bridgesCount', bridges.length, between, joins, bridges.length - joins ) } · ${ t( 'bridgesJerk', f2( sj.bridges_after_max ) ) }` : t( 'bridgesNone' ) );
 		figures.lastChild.dataset.bridges = String( bridges.length );
 		figures.lastChild.dataset.transitions = String( g.transitions.length );
 		box.append( figures );
@@ -131,6 +132,7 @@ export class InspectPanel {
 			const kind = bridgeKind( e );
 			const first = el( 'td', {}, `t${ i }` );
 			if ( kind ) first.append( el( 'span', { className: `badge ${ kind }`, title: t( 'bridgeMeans', kind ) }, t( 'bridge', kind ) ) );
+			else if ( tr.from === tr.to ) first.append( el( 'span', { className: 'badge skip', title: t( 'edgeSkip' ) }, t( 'skip' ) ) );
 			const row = el( 'tr', { className: [ i === editor.selected ? 'selected' : '', kind ? `bridge ${ kind }` : '' ].join( ' ' ).trim(), dataset: { index: String( i ), bridge: kind || '' }, onclick: () => editor.select( i ) },
 				first, el( 'td', {}, `${ tr.from } ${ tr.from_frame }` ), el( 'td', {}, `${ tr.to } ${ tr.to_frame }` ),
 				el( 'td', {}, e ? f2( e.cost ) : 'new' ), el( 'td', {}, e ? f3( e.cost_per_joint ) : '–' ), el( 'td', {}, e ? blend( e.n, g.fps ) : '–' ),
@@ -188,7 +190,7 @@ export class InspectPanel {
 				kind = bk || 'transition';
 				const q = e.quality || {};
 				rows.push(
-					[ t( 'kind' ), bk ? `${ t( 'bridge', bk ) }: ${ t( 'bridgeMeans', bk ) }` : t( 'edgeTransition' ) ],
+					[ t( 'kind' ), bk ? `${ t( 'bridge', bk ) }: ${ t( 'bridgeMeans', bk ) }` : e.from === e.to ? t( 'edgeSkip' ) : t( 'edgeTransition' ) ],
 					[ t( 'cost' ), `${ f3( e.cost ) } m · ${ t( 'perJoint', f3( e.cost_per_joint ) ) }` ],
 					[ t( 'blend' ), blend( e.n, g.fps, true ) ],
 					[ t( 'leaves' ), t( 'placeAt', t( 'place', e.leaves ), e.from, e.from_frame ) ],

@@ -123,7 +123,8 @@ test( 'bridges are drawn, listed, inspected and counted; both latencies are show
 		// quality box: the count, both latencies (to the first frame and to the loop)
 		const count = page.locator( '#quality li[data-figure=bridges]' );
 		assert.equal( await count.getAttribute( 'data-bridges' ), String( bridges.length ) );
-		assert.match( await count.textContent(), new RegExp( `^bridges: ${ bridges.length } of ${ graph.transitions.length } transitions \\(${ bridges.length } join, 0 shortcut\\)` ) );
+		const between = graph.transitions.filter( ( t ) => t.from !== t.to ).length; // skips stay in their motion
+		assert.match( await count.textContent(), new RegExp( `^bridges: ${ bridges.length } of ${ between } transitions between motions \\(${ bridges.length } join, 0 shortcut\\)` ) );
 		assert.match( await page.textContent( '#quality li[data-figure=latency]' ), new RegExp( `first frame of the motion asked for\\): median ${ f2( q.latency_median_s ) } s, worst ${ f2( q.latency_worst_s ) } s` ) );
 		assert.match( await page.textContent( '#quality li[data-figure=loop-latency]' ), new RegExp( `first frame of its loop: median ${ f2( q.loop_latency_median_s ) } s, worst ${ f2( q.loop_latency_worst_s ) } s` ) );
 
@@ -191,7 +192,7 @@ test( 'the bridge labels and latency figures in Japanese', { timeout: 60000 }, a
 	try {
 
 		const n = graph.transitions.filter( ( e ) => e.synthesized ).length;
-		assert.match( await page.textContent( '#quality li[data-figure=bridges]' ), new RegExp( `^ブリッジ：遷移 ${ graph.transitions.length } 本中 ${ n } 本（接続 ${ n }、近道 0）` ) );
+		assert.match( await page.textContent( '#quality li[data-figure=bridges]' ), new RegExp( `^ブリッジ：モーション間の遷移 ${ graph.transitions.filter( ( t ) => t.from !== t.to ).length } 本中 ${ n } 本（接続 ${ n }、近道 0）` ) );
 		assert.match( await page.textContent( '#quality li[data-figure=latency]' ), /選んだモーションの最初のフレーム）：中央値 [\d.]+ 秒、最大 [\d.]+ 秒/ );
 		assert.match( await page.textContent( '#quality li[data-figure=loop-latency]' ), /ループの最初のフレームまで）：中央値/ );
 		assert.equal( await page.locator( '#quality .badge.join', { hasText: 'ブリッジ（接続）' } ).count(), n );
