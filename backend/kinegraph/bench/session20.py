@@ -11,6 +11,9 @@ build job builds: clouds mapped from their files and read per motion and per fra
   any worker process it waited for (both cores counted);
 - ``peak_rss_mb``: the process's peak resident set (getrusage; interpreter, libraries and the
   mapped cloud pages it held at once included);
+- ``<stage>_s``: wall seconds per stage (``GraphResult.timings``), ``<stage>_cpu_s``: CPU seconds
+  per stage, both cores counted (from the build's progress calls; cloud quality counts with
+  ``quality_cpu_s``): on a shared machine the wall figures include waiting for a core;
 - ``load_s`` / ``warmup_s``: opening the workload and compiling the numba kernels, not counted.
 
 Targets: session-20 at most 60 s and 3 GB on 2 cores. Generating session-20 (about 10 GB of
@@ -55,12 +58,25 @@ def measure(workload: str, quick: bool) -> dict:
         s, c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
         return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
 
+    # CPU seconds per stage, from the build's progress calls (each stage reports as it starts;
+    # cloud quality reports nothing of its own and counts with "quality")
+    stage_cpu: dict[str, float] = {}
+    at = {"stage": None, "cpu": 0.0}
+
+    def progress(stage: str, _fraction: float) -> None:
+        if stage != at["stage"]:
+            now = cpu()
+            if at["stage"] is not None:
+                stage_cpu[at["stage"]] = stage_cpu.get(at["stage"], 0.0) + now - at["cpu"]
+            at["stage"], at["cpu"] = stage, now
+
     t0, c0 = time.perf_counter(), cpu()
-    result = build_graph(motions, preset("default"))
+    result = build_graph(motions, preset("default"), progress=progress)
     build_s = time.perf_counter() - t0
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), cpu()
     files = encode_package(result, names=[m.name for m in result.motions])
     package_s = time.perf_counter() - t1
+    stage_cpu["package"] = cpu() - c1
     total, used = time.perf_counter() - t0, cpu() - c0
     peak = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024
     tm = result.timings
@@ -71,6 +87,7 @@ def measure(workload: str, quick: bool) -> dict:
         "build_s": round(build_s, 2),
         "package_s": round(package_s, 2),
         **{f"{k}_s": round(v, 2) for k, v in tm.items()},
+        **{f"{k}_cpu_s": round(v, 2) for k, v in stage_cpu.items() if k != "done"},
         "motions": len(motions),
         "frames": sum(m.n_frames for m in motions),
         "points": sum(len(m.points) for m in motions if m.has_cloud),
@@ -105,7 +122,7 @@ def run(quick: bool = False) -> dict:
     for k, v in s20.items():
         if k not in figs:
             figs[k] = v
-    for k in ("cloud_mb", "package_mb", "repair_s", "deform_s", "package_s"):
+    for k in ("cloud_mb", "package_mb", "repair_s", "deform_s", "package_s", "repair_cpu_s", "deform_cpu_s", "package_cpu_s"):
         figs[f"paper4_{k}"] = p4.get(k)
     return figs
 
