@@ -13,7 +13,7 @@ import { MESSAGES, pickLanguage } from './i18n.js';
 import { ScreenWakeLock, AttractTour } from './kiosk.js';
 import { MotionButtons } from './motion-buttons.js';
 import { SwitchForecast } from './switch-forecast.js';
-import { OfflineCopy } from './offline.js';
+import { OfflineCopy, networkBack } from './offline.js';
 import { openScanner } from './scanner-panel.js';
 import { viewerHandle } from './viewer-handle.js';
 
@@ -211,7 +211,15 @@ class ViewerApp {
 				budgetBytes: state.budgetBytes,
 				onEvict: ( i ) => this.blockEvicted( i ),
 				onError: () => this.banner( t.networkLost ),
-				waitRetry: () => this.networkBack(),
+				// network lost while loading: say so, keep playing what is here, go on when it is back
+				waitRetry: () => {
+
+					if ( state.phase === 'playing' ) this.banner( t.networkLost );
+					else $( 'status' ).textContent = t.networkLost;
+					state.waitingForNetwork = true;
+					return networkBack().then( () => ( state.waitingForNetwork = false ) );
+
+				},
 			} );
 			state.fromCache = this.offline.fromCache;
 			this.banner( state.fromCache && ! navigator.onLine ? t.offlineCopy : '' );
@@ -235,29 +243,6 @@ class ViewerApp {
 
 		// what was loaded before the service worker controlled the page is handed to it
 		state.offlineReady = await this.offline.keep().catch( () => false );
-
-	}
-
-	// network lost while loading: say so, keep playing what is here, go on when it is back (or in 3 s)
-	networkBack() {
-
-		return new Promise( ( resolve ) => {
-
-			if ( this.state.phase === 'playing' ) this.banner( this.t.networkLost );
-			else $( 'status' ).textContent = this.t.networkLost;
-			this.state.waitingForNetwork = true;
-			const done = () => {
-
-				window.removeEventListener( 'online', done );
-				clearTimeout( timer );
-				this.state.waitingForNetwork = false;
-				resolve();
-
-			};
-			const timer = setTimeout( done, 3000 );
-			window.addEventListener( 'online', done );
-
-		} );
 
 	}
 

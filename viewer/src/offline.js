@@ -69,3 +69,22 @@ export class OfflineCopy {
 	}
 
 }
+
+/** Resolves when the network is back ('online'), or after `ms` to try again (3 s). */
+export function networkBack( ms = 3000 ) {
+
+	return new Promise( ( resolve ) => {
+
+		const done = () => {
+
+			window.removeEventListener( 'online', done );
+			clearTimeout( timer );
+			resolve();
+
+		};
+		const timer = setTimeout( done, ms );
+		window.addEventListener( 'online', done );
+
+	} );
+
+}

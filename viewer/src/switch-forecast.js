@@ -77,7 +77,7 @@ export class SwitchForecast {
 		this.awaited = awaited;
 		// bytes to come until the last awaited block is in, in the order the loader will fetch them
 		const { order } = blockOrder( player, awaited );
-		const last = Math.max( ...awaited.map( ( bi ) => order.indexOf( bi ) ) );
+		const last = awaited.reduce( ( most, bi ) => Math.max( most, order.indexOf( bi ) ), - 1 );
 		let bytes = 0;
 		for ( let k = 0; k <= last; k ++ ) if ( ! pkg.hasBlock( order[ k ] ) ) bytes += pkg.manifest.blocks[ order[ k ] ].bytes;
 		// and the blocks on their way for other reasons hold the fetchers (how far they are is not known)
