@@ -10,18 +10,17 @@ from __future__ import annotations
 
 import json
 import re
-from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, Query
 from fastapi.responses import Response
-from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import select
 
 from kinegraph.api.animations import AnimationDep, VersionDep
 from kinegraph.api.auth import Editor, Reader
 from kinegraph.api import blob_files
 from kinegraph.api.deps import ApiError, BlobsDep, DbDep, RunnerDep, SettingsDep
+from kinegraph.api.schemas import ExportCreate, ExportPublic
 from kinegraph.db.models import GraphVersion, Job
 from kinegraph.services.store import read_graph_json
 from kinegraph.jobs.rows import new_job
@@ -35,39 +34,6 @@ MEDIA = {"bvh": "text/plain; charset=us-ascii", "glb": "model/gltf-binary", "zip
          "mp4": "video/mp4", "gif": "image/gif", "webp": "image/webp", "json": "application/json", "png": "image/png"}
 VIDEO = ("mp4", "gif", "webp")
 _FILE = re.compile(r"^[A-Za-z0-9_.-]{1,200}$")
-
-
-class ExportCreate(BaseModel):
-    """What to export: a format and either a motion (as stored) or a route (a tour as played)."""
-
-    model_config = ConfigDict(extra="forbid")
-    format: str = Field(description="bvh, glb, ply, mp4, gif or webp")
-    motion: str | None = Field(None, max_length=64, description="a motion id of the graph, e.g. m1")
-    route: list[str] | None = Field(None, max_length=200, description="motion ids to tour, e.g. [\"m1\", \"m2\"]")
-    width: int | None = Field(None, ge=64, le=1920, description="video width in pixels (default 640)")
-    height: int | None = Field(None, ge=64, le=1080, description="video height in pixels (default 480)")
-    fps: float | None = Field(None, gt=0, le=60, description="video frame rate (default: the graph's)")
-    draw: Literal["auto", "cloud", "body"] = "auto"
-
-
-class ExportPublic(BaseModel):
-    """An export: its job's state and, once it has succeeded, its files."""
-
-    id: str
-    animation_id: str
-    version_id: str | None
-    format: str | None
-    motion: str | None
-    route: list[str] | None
-    status: str
-    stage: str
-    fraction: float
-    error: str | None
-    files: list[str]
-    download: str | None
-    report: dict[str, Any] | None
-    created_at: datetime
-    finished_at: datetime | None
 
 
 def _public(job: Job) -> ExportPublic:

@@ -269,3 +269,37 @@ class CommandResult(BaseModel):
     status: Literal["done", "failed"]
     capture_id: str | None = Field(None, max_length=64)
     error: str | None = Field(None, max_length=2000)
+
+
+# ---------------------------------------------------------------- exports
+class ExportCreate(BaseModel):
+    """What to export: a format and either a motion (as stored) or a route (a tour as played)."""
+
+    model_config = ConfigDict(extra="forbid")
+    format: str = Field(description="bvh, glb, ply, mp4, gif or webp")
+    motion: str | None = Field(None, max_length=64, description="a motion id of the graph, e.g. m1")
+    route: list[str] | None = Field(None, max_length=200, description="motion ids to tour, e.g. [\"m1\", \"m2\"]")
+    width: int | None = Field(None, ge=64, le=1920, description="video width in pixels (default 640)")
+    height: int | None = Field(None, ge=64, le=1080, description="video height in pixels (default 480)")
+    fps: float | None = Field(None, gt=0, le=60, description="video frame rate (default: the graph's)")
+    draw: Literal["auto", "cloud", "body"] = "auto"
+
+
+class ExportPublic(BaseModel):
+    """An export: its job's state and, once it has succeeded, its files."""
+
+    id: str
+    animation_id: str
+    version_id: str | None
+    format: str | None
+    motion: str | None
+    route: list[str] | None
+    status: str
+    stage: str
+    fraction: float
+    error: str | None
+    files: list[str]
+    download: str | None
+    report: dict[str, Any] | None
+    created_at: datetime
+    finished_at: datetime | None
