@@ -377,12 +377,16 @@ test( 'after one visit the animation plays again with the network cut (service w
 
 test( 'a network lost while loading: what has arrived plays on, the rest loads when it is back', async () => {
 
+	// the network goes down after the first motion's blocks (the viewer plays once they are in)
+	const info = await ( await fetch( `${ server.url }/api/v1/public/${ TOKEN }` ) ).json();
+	const manifest = await ( await fetch( server.url + info.manifest_url ) ).json();
+	const first = new Set( manifest.blocks.filter( ( b ) => b.holds.kind === 'motion' && b.holds.motion === manifest.motions[ 0 ].id ).map( ( b ) => b.file ) );
+	assert.ok( first.size > 0 && first.size < manifest.blocks.length );
 	const context = await tabletContext( browser );
 	await context.route( '**/package/*.bin*', ( route ) => {
 
-		const name = route.request().url().split( '/' ).pop();
-		// the network goes down after the first motion's blocks
-		return cut && ! /^b00[0-4]\./.test( name ) ? route.abort( 'internetdisconnected' ) : route.continue();
+		const name = route.request().url().split( '/' ).pop().split( '?' )[ 0 ];
+		return cut && ! first.has( name ) ? route.abort( 'internetdisconnected' ) : route.continue();
 
 	} );
 	let cut = true;
