@@ -4,7 +4,7 @@ A synthetic take (default 3,000 frames x 20,000 points with colours, 30-frame ch
 600 frames) is stored as wire-format chunks in a temporary blob store. Each way of joining runs
 in its own child process so its peak RSS (``ru_maxrss``) is its own: ``before`` is the former
 ``finish`` (parse every chunk, ``join_chunks``, ``save_npz`` into memory, write the blob),
-``after`` is ``db.capture_assembly.assemble_motion`` (one chunk at a time, cloud streamed into
+``after`` is ``services.capture_assembly.assemble_motion`` (one chunk at a time, cloud streamed into
 the npz). Both produce the same ``motion_digest``, which the benchmark checks. Figures:
 ``*_peak_rss_mb`` whole-process peak (imports included, ``import_rss_mb``), ``*_work_rss_mb``
 the largest RSS above the post-import level sampled every 5 ms during the join, ``*_s`` seconds.
@@ -78,14 +78,14 @@ def _child(mode: str, root: str, refs_json: str) -> dict:
     from kinegraph.motion.io.chunk_format import join_chunks, parse_chunk  # imported before measuring, both ways
 
     from kinegraph.blobs import BlobStore
-    from kinegraph.db.capture_assembly import CaptureHeader, ChunkRef, assemble_motion
+    from kinegraph.services.capture_assembly import CaptureHeader, ChunkRef, assemble_motion
     from kinegraph.motion.joints import KINECT_V1
 
     blobs = BlobStore(root)
     refs = [ChunkRef(**r) for r in json.loads(refs_json)]
     header = CaptureHeader(name="long take", fps=30.0, joint_set="kinect_v1", joint_names=KINECT_V1.names,
                            source="capture:bench", meta={"capture_id": "bench"})
-    from kinegraph.db.store import motion_digest
+    from kinegraph.services.store import motion_digest
     from kinegraph.motion.io import save_npz
     from kinegraph.motion.types import Motion
 
@@ -100,7 +100,7 @@ def _child(mode: str, root: str, refs_json: str) -> dict:
 
 
 def _join(mode, blobs, refs, header, join_chunks, parse_chunk, motion_digest, save_npz, Motion) -> tuple[str, int]:
-    from kinegraph.db.capture_assembly import assemble_motion
+    from kinegraph.services.capture_assembly import assemble_motion
 
     if mode == "before":
         chunks = [parse_chunk(blobs.get(r.blob_key), 20, 3600, 2_000_000) for r in refs]

@@ -8,8 +8,8 @@ folder, publishes an animation of two skeleton-only demo motions, then:
 2. **soak** — ``clients`` clients for ``seconds`` seconds, each picking at random: motion uploads
    (15 %), chunked capture uploads with a preview and finish (20 %), live previews (15 %), public
    package reads (25 %), frame downloads as JSON or npz (10 %), builds (5 %), ``/healthz`` (5 %)
-   and malformed requests (5 %: garbage or padded chunks, a bad checksum, a sequence number past
-   the limit, a truncated npz, a hostile BVH, a 300-byte path segment, a bad JSON body, a CSV
+   and malformed requests (5 %, every 20th request of a client, staggered: garbage or padded
+   chunks, a bad checksum, a sequence number past the limit, a truncated npz, a hostile BVH, a 300-byte path segment, a bad JSON body, a CSV
    without a usable frame, a frame range outside the motion, an npy header of 10^12 elements),
    while ``/healthz`` is timed twice a second and the server's resident memory sampled;
 3. **after** — jobs are given a minute to end, then counted, and the blob folder and the
@@ -47,6 +47,7 @@ RSS_BOUND_MB = 150
 #: What each request kind's share of the mix is (malformed: MALFORMED_SHARE).
 MIX = {"upload": 15, "capture": 20, "preview": 15, "package": 25, "frames": 10, "build": 5, "healthz": 5}
 MALFORMED_SHARE = 0.05
+_MALFORMED_EVERY = round(1 / MALFORMED_SHARE)
 
 
 
@@ -277,18 +278,25 @@ class Client:
         if r is not None and 400 <= r.status_code < 500:
             self.t.malformed_4xx += 1
 
-    async def one(self) -> None:
-        if self.rnd.random() < MALFORMED_SHARE:
+    async def one(self, made: int = 0) -> None:
+        """This client's request number ``made``: every ``1 / MALFORMED_SHARE``-th one malformed
+        (staggered by client, so a short run holds some whatever the machine's speed), else a
+        kind drawn by ``MIX``'s weights."""
+        if (made + self.id) % _MALFORMED_EVERY == 0:
             return await self.malformed()
         kind = self.rnd.choices(list(MIX), weights=list(MIX.values()))[0]
         await getattr(self, kind)()
 
-    async def loop(self, stop_at: float) -> None:
-        while time.monotonic() < stop_at:
-            await self.one()
+    async def loop(self, stop_at: float, min_requests: int = 0) -> None:
+        """Requests until ``stop_at`` and until this client has made ``min_requests`` (a run's size
+        that does not depend on how busy the machine is)."""
+        made = 0
+        while time.monotonic() < stop_at or made < min_requests:
+            await self.one(made)
+            made += 1
 
 
-async def _soak(base: str, ctx: dict, clients: int, seconds: float, pid: int) -> dict:
+async def _soak(base: str, ctx: dict, clients: int, seconds: float, pid: int, min_requests: int = 0) -> dict:
     import httpx
 
     limits = httpx.Limits(max_connections=clients + 8, max_keepalive_connections=clients + 8)
@@ -311,8 +319,10 @@ async def _soak(base: str, ctx: dict, clients: int, seconds: float, pid: int) ->
         samples: list[tuple[float, int, int]] = []
         health: list[float] = []
 
+        running = [True]
+
         async def watch() -> None:
-            while time.monotonic() < stop_at:
+            while running[0]:
                 t0 = time.perf_counter()
                 try:
                     r = await http.get("/healthz", timeout=30)
@@ -327,7 +337,11 @@ async def _soak(base: str, ctx: dict, clients: int, seconds: float, pid: int) ->
 
         rnd = random.Random(13)
         workers = [Client(http, ctx, tally, random.Random(rnd.random()), k + 1) for k in range(clients)]
-        await asyncio.gather(watch(), *[w.loop(stop_at) for w in workers])
+        async def work() -> None:
+            await asyncio.gather(*[w.loop(stop_at, min_requests) for w in workers])
+            running[0] = False
+
+        await asyncio.gather(watch(), work())
         wall = time.monotonic() - t_start
     warm = [s for s in samples if s[0] >= 0.2 * seconds] or samples
     end = samples[-max(1, len(samples) // 20):]
@@ -407,8 +421,9 @@ def _leftovers(data: Path, tmp: Path) -> list[str]:
     return out
 
 
-def measure(seconds: float = 300.0, clients: int = 20) -> dict:
-    """Run the soak on loopback and return its figures (the server is always stopped)."""
+def measure(seconds: float = 300.0, clients: int = 20, min_requests_each: int = 0) -> dict:
+    """Run the soak on loopback and return its figures (the server is always stopped); each client
+    goes on past ``seconds`` until it has made ``min_requests_each`` requests."""
     with tempfile.TemporaryDirectory(prefix="kinegraph-soak-") as root:
         data, tmp = Path(root) / "data", Path(root) / "tmp"
         data.mkdir()
@@ -418,7 +433,7 @@ def measure(seconds: float = 300.0, clients: int = 20) -> dict:
         proc = start_server(data, port, ADMIN, env={"TMPDIR": str(tmp), "KINEGRAPH_BODY_READ_TIMEOUT_S": "10"})
         try:
             ctx = _setup(base)
-            res = asyncio.run(_soak(base, ctx, clients, seconds, proc.pid))
+            res = asyncio.run(_soak(base, ctx, clients, seconds, proc.pid, min_requests_each))
             stuck = _stuck_jobs(data / "kinegraph.db")
             left = _leftovers(data, tmp)
             alive = proc.poll() is None

@@ -12,10 +12,11 @@ pytestmark = pytest.mark.slow
 def test_short_soak_has_no_5xx_no_stuck_jobs_and_leaves_nothing():
     from kinegraph.bench.soak import measure
 
-    f = measure(seconds=15.0, clients=20)
+    # at least 6 requests a client however busy the machine is (a run's size by count, not by speed)
+    f = measure(seconds=15.0, clients=20, min_requests_each=6)
     print(f)
     assert f["server_alive"]
-    assert f["requests"] > 100, f
+    assert f["requests"] >= 120, f
     assert f["5xx"] == 0, f["first_5xx"]
     assert f["malformed"] > 0 and f["malformed_4xx"] == f["malformed"], f
     assert f["failures"] == 0, f["first_failures"]
