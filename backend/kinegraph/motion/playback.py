@@ -18,16 +18,18 @@ Symbols: an edge E goes from frame p of motion a to frame q1 of motion b with sp
 "Standing at (m, f)" means the player has just shown motion m's frame f (or the last frame of an
 edge that lands there); every step shows one frame. All waits are whole numbers of steps.
 
-Pure: numbers in, numbers out; no numpy arrays of frames, no I/O.
+Pure: numbers in, numbers out; no numpy arrays of frames, no I/O. The route search (Dijkstra over
+transitions, ``_dijkstra``) is compiled with numba: a shortcut round plans every target's routes
+on several trial graphs.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping, Sequence
 
+import numba
 import numpy as np
 
 __all__ = ["Edge", "PlaybackModel", "Player", "model_of", "model_from_graph_json", "INF"]
@@ -215,42 +217,36 @@ class PlaybackModel:
             self._lw[m] = self._wait_grid(m, self._land[self._into[m]][:, None], self._entry[self._outa[m]][None, :])
         return self._lw[m]
 
+    def _graph_arrays(self) -> tuple[np.ndarray, ...]:
+        """The transitions into each motion (CSR) and every motion's landing-to-exit waits, flat,
+        for ``_dijkstra`` (once per model)."""
+        if not hasattr(self, "_csr"):
+            T = len(self.trans)
+            ptr = np.zeros(self.M + 1, dtype=np.int64)
+            for m in range(self.M):
+                ptr[m + 1] = ptr[m] + len(self._into[m])
+            idx = np.concatenate(self._into) if T else np.zeros(0, dtype=np.int64)
+            grids = [self._land_waits(m).ravel() for m in range(self.M)]
+            off = np.zeros(self.M + 1, dtype=np.int64)
+            for m in range(self.M):
+                off[m + 1] = off[m] + len(grids[m])
+            cols = np.array([len(v) for v in self._outa], dtype=np.int64)
+            flat = np.concatenate(grids) if off[-1] else np.zeros(0)
+            src = np.array([t.source for t in self.trans], dtype=np.int64)
+            self._csr = (src, ptr, idx.astype(np.int64), flat.astype(np.float64), off, cols)
+        return self._csr
+
     def _routes(self, b: int) -> None:
         """Dijkstra backwards from the transitions into b: G, the route's next transition (the
         lowest-index minimiser, as a plan made at the end of the transition chooses) and the
         steps until b's loop along that route."""
         T = len(self.trans)
-        g = np.full(T, INF)
-        nxt = np.full(T, -1, dtype=np.int64)
-        heap: list[tuple[float, int]] = []
-        for k in self.arrive[b]:
-            g[k] = float(self.trans[k].n)
-            heapq.heappush(heap, (g[k], k))
-        done = np.zeros(T, dtype=bool)
-        order: list[int] = []
-        while heap:
-            d, i = heapq.heappop(heap)
-            if done[i]:
-                continue
-            done[i] = True
-            order.append(i)
-            src = self.trans[i].source
-            es = self._into[src]
-            if not len(es):
-                continue
-            nd = self._span[es] + self._land_waits(src)[:, self._out_pos[i]] + d
-            ge = g[es]
-            # every wait is at least one step, so all of e's minimisers are popped before e
-            better = ~self._arrives[b][es] & ~done[es] & ((nd < ge) | ((nd == ge) & (i < nxt[es])))
-            if not better.any():
-                continue
-            strict = better & (nd < ge)
-            g[es[better]] = nd[better]
-            nxt[es[better]] = i
-            for e, v in zip(es[strict].tolist(), nd[strict].tolist()):
-                heapq.heappush(heap, (v, e))
+        src, ptr, idx, flat, off, cols = self._graph_arrays()
+        init = np.array(self.arrive[b], dtype=np.int64)
+        init_g = np.array([float(self.trans[k].n) for k in self.arrive[b]], dtype=np.float64)
+        g, nxt, order = _dijkstra(T, init, init_g, src, ptr, idx, flat, off, cols, self._out_pos, self._span, self._arrives[b])
         loop = np.full(T, INF)
-        for i in order:  # a transition's next one was popped before it
+        for i in order.tolist():  # a transition's next one was popped before it
             t = self.trans[i]
             loop[i] = self.goal(i) if self._arrives[b][i] else g[i] - g[nxt[i]] + loop[nxt[i]]
         self._G[b], self._next[b], self._loop[b] = g, nxt, loop
@@ -407,6 +403,92 @@ class PlaybackModel:
         if self.start[0] == a:
             anchors.append(self.start[1])
         return any(math.isfinite(self.wait(a, f, t.entry)) for f in anchors)
+
+
+@numba.njit(cache=True, nogil=True)
+def _heap_push(keys, ids, size, key, i):  # pragma: no cover - numba
+    """Push (key, i) on the binary min-heap of (key, id) pairs in keys/ids[:size]; the new size."""
+    j = size
+    keys[j], ids[j] = key, i
+    while j > 0:
+        up = (j - 1) // 2
+        if keys[up] < keys[j] or (keys[up] == keys[j] and ids[up] < ids[j]):
+            break
+        keys[up], keys[j] = keys[j], keys[up]
+        ids[up], ids[j] = ids[j], ids[up]
+        j = up
+    return size + 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _heap_pop(keys, ids, size):  # pragma: no cover - numba
+    """Pop the least (key, id) pair (ties by the lower id, as heapq with tuples); (key, id, size)."""
+    key, i = keys[0], ids[0]
+    size -= 1
+    keys[0], ids[0] = keys[size], ids[size]
+    j = 0
+    while True:
+        a, c = 2 * j + 1, 2 * j + 2
+        m = j
+        if a < size and (keys[a] < keys[m] or (keys[a] == keys[m] and ids[a] < ids[m])):
+            m = a
+        if c < size and (keys[c] < keys[m] or (keys[c] == keys[m] and ids[c] < ids[m])):
+            m = c
+        if m == j:
+            break
+        keys[m], keys[j] = keys[j], keys[m]
+        ids[m], ids[j] = ids[j], ids[m]
+        j = m
+    return key, i, size
+
+
+@numba.njit(cache=True, nogil=True)
+def _dijkstra(T, init, init_g, src, ptr, idx, flat, off, cols, out_pos, span, arrives):  # pragma: no cover - numba
+    """``PlaybackModel._routes``'s Dijkstra over transitions (G, next, pop order): from each
+    transition i popped at d, every e into i's source that does not arrive at the target gets
+    ``span(e) + wait(land(e) -> entry(i)) + d`` if that is less (ties: the lower i). Every wait is
+    at least one step, so all of e's minimisers are popped before e."""
+    g = np.full(T, np.inf)
+    nxt = np.full(T, -1, dtype=np.int64)
+    done = np.zeros(T, dtype=np.bool_)
+    order = np.empty(T, dtype=np.int64)
+    n_order = 0
+    cap = len(init) + 1
+    for m in range(len(ptr) - 1):
+        cap += ptr[m + 1] - ptr[m]
+    cap = max(cap * 4, 16)
+    keys = np.empty(cap, dtype=np.float64)
+    ids = np.empty(cap, dtype=np.int64)
+    size = 0
+    for j in range(len(init)):
+        g[init[j]] = init_g[j]
+        size = _heap_push(keys, ids, size, init_g[j], init[j])
+    while size > 0:
+        d, i, size = _heap_pop(keys, ids, size)
+        if done[i]:
+            continue
+        done[i] = True
+        order[n_order] = i
+        n_order += 1
+        s = src[i]
+        for r in range(ptr[s + 1] - ptr[s]):
+            e = idx[ptr[s] + r]
+            if arrives[e] or done[e]:
+                continue
+            nd = span[e] + flat[off[s] + r * cols[s] + out_pos[i]] + d
+            ge = g[e]
+            if nd < ge or (nd == ge and i < nxt[e]):
+                if nd < ge:
+                    if size == len(keys):  # grow the heap
+                        k2 = np.empty(2 * size, dtype=np.float64)
+                        i2 = np.empty(2 * size, dtype=np.int64)
+                        k2[:size] = keys[:size]
+                        i2[:size] = ids[:size]
+                        keys, ids = k2, i2
+                    size = _heap_push(keys, ids, size, nd, e)
+                g[e] = nd
+                nxt[e] = i
+    return g, nxt, order[:n_order]
 
 
 def _matrix(al: Any) -> tuple[tuple[float, ...], ...] | None:
