@@ -82,7 +82,7 @@ CODES: dict[str, str] = {
     "body.changed": "the motion changed while its body was rendered (deleted, or its body turned off); nothing was stored",
     "body.missing_joints": "the actor needs all 20 Kinect v1 joints; motion {name!r} lacks {missing}",
     "body.no_skeleton": "motion {name!r} has no valid frame: the actor needs a skeleton to pose",
-    # ------------------------------------------------------------ graph health (motion/health.py)
+    # ------------------------------------------------------------ graph health (motion/graph/health.py)
     "health.unusable_transition": "transition {source} -> {target} (frame {from_frame} -> {to_frame}) can never be "
                                   "taken: no way into {source} passes frame {from_frame} before it",
     "health.lands_after_loop": "transition {source} -> {target} lands at frame {to_frame}, after {target}'s loop end "

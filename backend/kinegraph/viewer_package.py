@@ -2,7 +2,7 @@
 
 A package is a ``manifest.json`` and a few binary blocks (``b000.bin`` ...), see
 ``backend/docs/viewer-package.md``. It holds only the frames the player can show — each motion's
-range lo..hi of the playback model (``kinegraph.motion.playback``: the loop, the frames a
+range lo..hi of the playback model (``kinegraph.motion.graph.playback``: the loop, the frames a
 transition lands on before it, those a player plays through after it toward an exit) — and the
 spliced frames of each junction. Cloud positions are quantised to 8 (or 16) bit integers inside
 each frame's bounding box, so the GPU dequantises them with one pair of uniforms per frame.
@@ -23,8 +23,8 @@ import numba
 import numpy as np
 
 from kinegraph.motion.joints import KINECT_V1_BONES
-from kinegraph.motion.playback import model_from_graph_json
-from kinegraph.motion.streamed import release
+from kinegraph.motion.graph.playback import model_from_graph_json
+from kinegraph.motion.clouds.streamed import release
 from kinegraph.motion.types import Motion
 
 FORMAT = "kinegraph.viewer/2"
@@ -159,7 +159,7 @@ def motion_order(graph: Mapping[str, Any]) -> list[str]:
 
 # ---------------------------------------------------------------------------------- switch latency
 def graph_latency(graph: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """The core's switch-latency figures (``kinegraph.motion.playback``) of a graph.json.
+    """The core's switch-latency figures (``kinegraph.motion.graph.playback``) of a graph.json.
 
     For graphs that did not come from ``build_graph`` (hand-made, edited); a GraphResult
     carries the same list in ``quality["latency"]``.

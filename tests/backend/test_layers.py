@@ -1,5 +1,6 @@
 """The backend's layers, checked by import-linter (contracts in backend/pyproject.toml): the core
-imports no web, database or job code; parameters are a leaf; the command line above the app, HTTP
+imports no web, database or job code; the graph method uses no cloud code and no orchestration;
+synthetic data (actor, workloads) is used by no method or reader code; parameters are a leaf; the command line above the app, HTTP
 above the jobs, the jobs above the services, the services above the database, and nothing below
 imports what is above it; only the app and the command line import api/, and commands and jobs
 never a router; services, jobs and the database import no web framework; the database layer

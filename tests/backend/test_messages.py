@@ -20,7 +20,7 @@ def used_codes() -> dict[str, list[str]]:
         for code in USES.findall(p.read_text()):
             found.setdefault(code, []).append(str(p.relative_to(BACKEND)))
     # codes chosen by a conditional (code = "a" if ... else "b") are string literals of the catalogue's form
-    for p in (BACKEND / "motion" / "health.py", BACKEND / "jobs" / "functions.py"):
+    for p in (BACKEND / "motion" / "graph" / "health.py", BACKEND / "jobs" / "functions.py"):
         for code in re.findall(r'"((?:health|job|body)\.[a-z_]+)"', p.read_text()):
             found.setdefault(code, []).append(str(p.relative_to(BACKEND)))
     return found
@@ -54,7 +54,7 @@ def test_errors_answer_with_a_code_and_the_english_detail(sqlite_client):
 
 
 def test_health_sends_one_coded_message_per_warning():
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
 

@@ -281,7 +281,7 @@ def test_bad_input_says_what_is_wrong(small):
 def test_encode_package_from_a_real_build():
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     result = build_graph(demo_motions(), preset("default"))
     files = encode_package(result, names=["腕上げ", "squat", "wave", "march"])

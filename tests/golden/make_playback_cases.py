@@ -3,7 +3,7 @@
 Writes ``tests/golden/playback_cases.json``: for real graphs (``build_graph`` with the default
 preset on the nine Kinder-Gator exercises of p577 and of p565) and for a small hand-made graph
 that exercises every rule of backend/docs/graph-json.md "Playback (format /2)", the answers of
-``kinegraph.motion.playback`` (``PlaybackModel``, ``Player``):
+``kinegraph.motion.graph.playback`` (``PlaybackModel``, ``Player``):
 
 - ``graph``: the graph in the viewer manifest's shape (only what playback needs: ``start``,
   motions ``{id, name, frames, loop: {start, end, n, alignment} | null, range}``, transitions
@@ -59,7 +59,7 @@ PERSONS = ("p577", "p565")
 if str(REPO / "backend") not in sys.path:
     sys.path.insert(0, str(REPO / "backend"))
 
-from kinegraph.motion.playback import PlaybackModel, Player, model_from_graph_json  # noqa: E402
+from kinegraph.motion.graph.playback import PlaybackModel, Player, model_from_graph_json  # noqa: E402
 
 
 # ---------------------------------------------------------------------------- graphs

@@ -16,7 +16,7 @@ from kinegraph.db.models import Animation, GraphVersion, MotionRow
 from kinegraph.api.schemas import AnimationCreate, AnimationPublic, AnimationUpdate, EditsIn, JobPublic, VersionPublic
 from kinegraph.services.store import read_graph_json
 from kinegraph.jobs.rows import new_job
-from kinegraph.motion.edit_checks import check_edits
+from kinegraph.motion.graph.edit_checks import check_edits
 
 router = APIRouter(prefix="/animations", tags=["animations"])
 

@@ -38,7 +38,7 @@ import tracemalloc
 import numba
 import numpy as np
 
-from kinegraph.motion.distance import (
+from kinegraph.motion.graph.distance import (
     add_pose_distances,
     dist_motion,
     dist_motion_band,
@@ -46,7 +46,7 @@ from kinegraph.motion.distance import (
     local_minima_band,
     window_valid,
 )
-from kinegraph.motion.synthetic import SYNTHETIC_KINDS, synthetic_motion
+from kinegraph.motion.synth.synthetic import SYNTHETIC_KINDS, synthetic_motion
 
 DESCRIPTION = "DistMotion all pairs of 3,600 frames: numba kernel vs numpy reference; hour band throughput"
 

@@ -24,7 +24,7 @@ def run(quick: bool = False) -> dict:
     from kinegraph.export.clip import route_clip, tour_ids, with_captured_clouds
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import GraphResult, build_graph
-    from kinegraph.motion.workloads import paper4
+    from kinegraph.motion.synth.workloads import paper4
 
     _warm_up()
     motions = paper4(frames=300, points_per_frame=5000) if quick else paper4()

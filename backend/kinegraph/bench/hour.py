@@ -43,7 +43,7 @@ def _real_takes() -> list[np.ndarray]:
 
 
 def _synthetic_takes() -> list[np.ndarray]:
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     return [m.joints for m in demo_motions(0)]
 

@@ -47,7 +47,7 @@ def _publish_quick(base: str) -> str:
     import httpx
 
     from kinegraph.motion.io import save_npz
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     with httpx.Client(base_url=base, headers=_h(), timeout=120) as c:
         ids = []

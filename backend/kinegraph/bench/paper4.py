@@ -10,7 +10,7 @@ Workload generation or loading (``load_s``) and numba compilation on a tiny warm
 (``warmup_s``) are printed but not counted in ``total_s``.  ``cpu_s`` is the CPU time the build
 used (both cores counted): on a machine shared with other jobs the wall time ``total_s`` includes
 waiting for a core. The clouds stay in the workload's cache files and are read per motion and per
-frame range (``motion/streamed.py``), as the build job reads them; ``peak_rss_mb`` is the
+frame range (``motion/clouds/streamed.py``), as the build job reads them; ``peak_rss_mb`` is the
 process's peak resident set (warm-up included), ``cloud_mb`` the clouds' size for comparison.
 """
 
@@ -31,7 +31,7 @@ def _warm_up() -> float:
     """Build a tiny workload once so numba compiles (or loads its cache) before the timed build."""
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
-    from kinegraph.motion.workloads import paper4
+    from kinegraph.motion.synth.workloads import paper4
 
     t0 = time.perf_counter()
     tiny = paper4(frames=200, points_per_frame=1500, cache=False)
@@ -42,7 +42,7 @@ def _warm_up() -> float:
 def run(quick: bool = False) -> dict:
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
-    from kinegraph.motion.workloads import paper4
+    from kinegraph.motion.synth.workloads import paper4
 
     warm = _warm_up()
     t0 = time.perf_counter()

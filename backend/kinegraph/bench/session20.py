@@ -4,7 +4,7 @@ session-20 is twenty motions x 1,800 frames x 20,000 points made from the real t
 ../shared/datasets by the synthetic actor (``workloads.session20``); paper-4 is the reference
 workload. Each is built in a process of its own (so each peak resident size is its own) as the
 build job builds: clouds mapped from their files and read per motion and per frame range
-(``motion/streamed.py``), ``build_graph`` (repair, graph, splices, deformation, quality) and
+(``motion/clouds/streamed.py``), ``build_graph`` (repair, graph, splices, deformation, quality) and
 ``encode_package`` (the viewer package). Per workload:
 
 - ``total_s``: wall seconds of build and package; ``cpu_s``: CPU seconds of the process and of
@@ -43,7 +43,7 @@ def measure(workload: str, quick: bool) -> dict:
     from kinegraph.bench.paper4 import _warm_up
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
-    from kinegraph.motion.workloads import paper4, session20
+    from kinegraph.motion.synth.workloads import paper4, session20
     from kinegraph.viewer_package import encode_package
 
     warm = _warm_up()

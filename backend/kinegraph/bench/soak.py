@@ -364,7 +364,7 @@ async def _soak(base: str, ctx: dict, clients: int, seconds: float, pid: int, mi
 def _setup(base: str) -> dict:
     import httpx
 
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     with httpx.Client(base_url=base, headers=_h(), timeout=300) as c:
         ids = []

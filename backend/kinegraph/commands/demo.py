@@ -21,7 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def build_demo(data_dir: str | Path, *, preset: str = "default", overrides: list[str] | None = None, seed: int = 0):
     """Build and save the demo graph into ``data_dir/demo-graph``; returns the GraphResult."""
     from kinegraph.motion.pipeline import build_graph
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     params = make_params(preset, overrides or [], None)
     result = build_graph(demo_motions(seed), params)

@@ -3,7 +3,7 @@
     kinegraph render take.csv -o take.npz --points 20000 --corrupt 0.1
     kinegraph render --workload paper-4 -o paper4/          # four .npz files
 
-Clouds come from the synthetic actor (``kinegraph.motion.actor``); see backend/docs/actor.md.
+Clouds come from the synthetic actor (``kinegraph.motion.synth.actor``); see backend/docs/actor.md.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def _outputs(out: Path, names: list[str]) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from kinegraph.motion.actor import corrupt_skeletons, render_motion, stage_before_camera
+    from kinegraph.motion.synth.actor import corrupt_skeletons, render_motion, stage_before_camera
     from kinegraph.motion.camera import DepthCamera
     from kinegraph.motion.io import load_motions, save_npz
 
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     if args.workload:
         if args.inputs:
             raise CLIError("give either MOTION files or --workload, not both")
-        from kinegraph.motion import workloads
+        from kinegraph.motion.synth import workloads
 
         if args.workload == "paper-4":
             motions = workloads.paper4(seed=args.seed, points_per_frame=args.points or 20_000, frames=args.frames)

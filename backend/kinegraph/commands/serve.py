@@ -56,9 +56,9 @@ def make_settings(args: argparse.Namespace):
 def demo_motions() -> list:
     """The synthetic demo motions, with clouds when the workload module provides them."""
     try:
-        from kinegraph.motion.workloads import demo_motions_with_clouds
+        from kinegraph.motion.synth.workloads import demo_motions_with_clouds
     except ImportError:
-        from kinegraph.motion.synthetic import demo_motions as plain
+        from kinegraph.motion.synth.synthetic import demo_motions as plain
 
         return plain()
     return demo_motions_with_clouds()

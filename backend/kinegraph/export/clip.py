@@ -26,7 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
-from kinegraph.motion.playback import Player
+from kinegraph.motion.graph.playback import Player
 
 #: a route step limit per leg (frames): a route the player cannot finish in this many is refused
 MAX_LEG_STEPS = 100_000

@@ -31,7 +31,7 @@ def body_key(motion_id: str, job_id: str) -> str:
 
 def render_body(run: Any, job_id: str) -> str:
     """Render the synthetic body of the job's motion and store it; returns the motion id."""
-    from kinegraph.motion.actor import body_for_skeleton
+    from kinegraph.motion.synth.actor import body_for_skeleton
     from kinegraph.motion.cancel import Cancelled
     from kinegraph.motion.io import save_npz
 

@@ -35,23 +35,23 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from kinegraph.motion.align import Alignment
-from kinegraph.motion.bridges import add_bridges, add_shortcuts, bridge_half_width
+from kinegraph.motion.graph.align import Alignment
+from kinegraph.motion.graph.bridges import add_bridges, add_shortcuts, bridge_half_width
 from kinegraph.motion.cancel import Cancel, Cancelled, check
-from kinegraph.motion.cloud_metrics import cloud_quality
-from kinegraph.motion.deform import SplicedClouds, deform_splices
-from kinegraph.motion.edit_checks import check_edits, loop_ends
-from kinegraph.motion.fitting import RepairReport, repair_motions
-from kinegraph.motion.graph_json import FORMAT, check_graph_json
-from kinegraph.motion.health import Health, graph_health
+from kinegraph.motion.clouds.cloud_metrics import cloud_quality
+from kinegraph.motion.clouds.deform import SplicedClouds, deform_splices
+from kinegraph.motion.graph.edit_checks import check_edits, loop_ends
+from kinegraph.motion.clouds.fitting import RepairReport, repair_motions
+from kinegraph.motion.io.graph_json import FORMAT, check_graph_json
+from kinegraph.motion.graph.health import Health, graph_health
 from kinegraph.motion.joints import KINECT_V1_NAMES
-from kinegraph.motion.loops import Loop, LoopSearch, find_loop
+from kinegraph.motion.graph.loops import Loop, LoopSearch, find_loop
 from kinegraph.motion.params import GraphParams, params_from_dict, params_to_dict
-from kinegraph.motion.playback import PlaybackModel, model_of
-from kinegraph.motion.quality import accel_reference, seam_jerk, switch_latency
-from kinegraph.motion.splice import Splice, junction_ok, make_splice
-from kinegraph.motion.streamed import release_all
-from kinegraph.motion.transitions import Transition, drop_idle_skips, find_skips, find_transitions, motion_ranges, pair_cost
+from kinegraph.motion.graph.playback import PlaybackModel, model_of
+from kinegraph.motion.graph.quality import accel_reference, seam_jerk, switch_latency
+from kinegraph.motion.graph.splice import Splice, junction_ok, make_splice
+from kinegraph.motion.clouds.streamed import release_all
+from kinegraph.motion.graph.transitions import Transition, drop_idle_skips, find_skips, find_transitions, motion_ranges, pair_cost
 from kinegraph.motion.types import Motion
 
 __all__ = ["Cancelled", "GraphResult", "build_graph", "apply_edits", "FORMAT"]

@@ -1,7 +1,7 @@
 """DistMotion heat maps for the editor: one ordered motion pair of a graph version.
 
-Computed on request by the core (``kinegraph.motion.distance.dist_motion``, or
-``kinegraph.motion.align.aligned_dist_motion`` when the graph was built with floor alignment)
+Computed on request by the core (``kinegraph.motion.graph.distance.dist_motion``, or
+``kinegraph.motion.graph.align.aligned_dist_motion`` when the graph was built with floor alignment)
 from the version's prepared skeletons, and reduced to at most ``size`` x ``size`` cells for
 display: each cell holds the least DistMotion of the frame pairs it covers, so a local minimum
 (a loop or a transition) stays visible however coarse the grid. Served by
@@ -44,8 +44,8 @@ def distance_map(blobs: BlobStorage, version: GraphVersion, a: str, b: str, size
     Raises ``ServiceError`` 422 (``heatmap.unknown_motion``) for a motion id not in the graph and
     404 (``heatmap.no_skeletons``) when the version kept no prepared skeletons.
     """
-    from kinegraph.motion.align import aligned_dist_motion, aligned_dist_motion_bounded
-    from kinegraph.motion.distance import dist_motion
+    from kinegraph.motion.graph.align import aligned_dist_motion, aligned_dist_motion_bounded
+    from kinegraph.motion.graph.distance import dist_motion
 
     graph = json.loads(read_graph_json(blobs, version))
     ids = [m["id"] for m in graph.get("motions", [])]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from factories import auth, refused, upload_motion
-from kinegraph.motion.synthetic import demo_motions as _demo
+from kinegraph.motion.synth.synthetic import demo_motions as _demo
 
 _DEMO = _demo()
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from factories import auth, chunk_bytes, new_token, open_capture, put_chunk, refused, swing, upload_motion
-from kinegraph.motion.align import aligned_dist_motion
-from kinegraph.motion.distance import dist_motion
-from kinegraph.motion.synthetic import demo_motions
+from kinegraph.motion.graph.align import aligned_dist_motion
+from kinegraph.motion.graph.distance import dist_motion
+from kinegraph.motion.synth.synthetic import demo_motions
 
 _DEMO = demo_motions()
 

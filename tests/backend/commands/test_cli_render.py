@@ -7,7 +7,7 @@ import pytest
 
 from kinegraph.cli import main
 from kinegraph.motion.io import load_npz, save_npz
-from kinegraph.motion.synthetic import synthetic_motion
+from kinegraph.motion.synth.synthetic import synthetic_motion
 
 
 @pytest.fixture
@@ -54,7 +54,7 @@ def test_render_needs_inputs_or_a_workload(tmp_path, capsys):
 
 def test_a_mocap_take_is_rendered_where_the_camera_sees_it(tmp_path):
     from kgtest import dataset_path
-    from kinegraph.motion.actor import stage_before_camera
+    from kinegraph.motion.synth.actor import stage_before_camera
     from kinegraph.motion.io import load_motion
 
     bvh = dataset_path("bvh", "cmu", "131_01.bvh")  # studio frame: floor at y = 0, around z = 0

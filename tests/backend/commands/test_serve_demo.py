@@ -11,7 +11,7 @@ from factories import make_settings
 def test_demo_is_created_once_and_links_are_printed(tmp_path, monkeypatch, capsys):
     from kinegraph.app import prepare
     from kinegraph.commands import serve
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     monkeypatch.setattr(serve, "demo_motions", lambda: demo_motions()[:2])  # skeleton-only: fast
     settings = make_settings(tmp_path).model_copy(update={"admin_token": None})

@@ -117,7 +117,7 @@ def start_long_build(c, kinds: tuple[str, ...] = ("arm raise", "squat"), frames:
     """Upload long synthetic motions of ``kinds`` through client ``c`` (a server's httpx client or a
     TestClient, with ``headers`` on each request), make an animation of them and start its build;
     wait until the build runs past loading. Returns (animation id, the running job)."""
-    from kinegraph.motion.synthetic import synthetic_motion
+    from kinegraph.motion.synth.synthetic import synthetic_motion
 
     from factories import motion_npz
 

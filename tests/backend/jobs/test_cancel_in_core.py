@@ -24,7 +24,7 @@ def app_client(tmp_path):
 
 
 def test_a_cancel_during_cloud_deformation_ends_cancelled_and_stores_nothing(app_client, monkeypatch):
-    import kinegraph.motion.deform as deform
+    import kinegraph.motion.clouds.deform as deform
     from kinegraph.db.models import Job
     from kinegraph.jobs.context import JobContext, JobHandle
     from kinegraph.jobs.functions import run_job

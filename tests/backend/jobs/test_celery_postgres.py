@@ -17,7 +17,7 @@ def test_build_through_celery_on_postgresql(tmp_path):
     import redis
 
     from kinegraph.app import create_app
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     redis.Redis.from_url(REDIS).flushdb()
     with pg_schema() as url:

@@ -37,7 +37,7 @@ def setup(tmp_path):
 
 
 def _animation(client, frames: int) -> str:
-    from kinegraph.motion.synthetic import synthetic_motion
+    from kinegraph.motion.synth.synthetic import synthetic_motion
 
     ids = [upload_motion(client, synthetic_motion(k, frames=frames, seed=i))["id"] for i, k in enumerate(["arm raise", "squat"])]
     return client.post("/api/v1/animations", json={"name": "big", "motion_ids": ids}, headers=auth()).json()["id"]

@@ -12,7 +12,7 @@ from factories import auth, make_settings, refused, upload_motion
 def test_build_runs_in_the_pool_and_streams_progress_then_stale_jobs_are_requeued_at_start(tmp_path):
     from kinegraph.app import create_app
     from kinegraph.db.models import Job
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     settings = make_settings(tmp_path, job_lease_seconds=2)
     with TestClient(create_app(settings)) as client:

@@ -132,7 +132,7 @@ def test_capture_build_edit_publish_and_a_killed_worker_with_no_shared_disk(topo
     assert "kinegraph_queue_depth " in m.text and token not in m.text
 
     # a long build; the worker running it is killed and never comes back: the other one finishes it
-    from kinegraph.motion.synthetic import synthetic_motion
+    from kinegraph.motion.synth.synthetic import synthetic_motion
 
     big = [c.post("/api/v1/motions", files={"file": (f"{k}.npz", motion_npz(synthetic_motion(k, frames=7000, seed=i)))}).json()[0]["id"]
            for i, k in enumerate(["arm raise", "squat"])]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kinegraph.motion import Motion
-from kinegraph.motion.actor import (
+from kinegraph.motion.synth.actor import (
     PART_COLORS, PART_NAMES, Body, RenderParams, corrupt_skeletons, pose_body, rechain,
     render_depth, render_motion, true_joints_from_meta,
 )

@@ -4,7 +4,7 @@ import json
 
 from kinegraph.cli import main
 from kinegraph.motion.io import save_npz
-from kinegraph.motion.synthetic import synthetic_motion
+from kinegraph.motion.synth.synthetic import synthetic_motion
 
 
 def _files(tmp_path):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from kinegraph.motion import Motion
-from kinegraph.motion.cloud_metrics import chamfer, chamfer_reference, fit_summary, junction_clouds, shape_gap, summarize
-from kinegraph.motion.deform import DeformParams, deform_splices
-from kinegraph.motion.splice import make_splice
+from kinegraph.motion.clouds.cloud_metrics import chamfer, chamfer_reference, fit_summary, junction_clouds, shape_gap, summarize
+from kinegraph.motion.clouds.deform import DeformParams, deform_splices
+from kinegraph.motion.graph.splice import make_splice
 from kgtest import capsule_cloud
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from kinegraph.motion.deform import DeformParams, edge_distortion, embedded_deform, skeleton_handles
+from kinegraph.motion.clouds.deform import DeformParams, edge_distortion, embedded_deform, skeleton_handles
 from kgtest import BONES
 from kgtest import capsule_cloud as _capsule_cloud
 
@@ -214,7 +214,7 @@ def test_last_step_bounds_how_far_the_last_iteration_moved_the_points():
 
 
 def test_real_frame_paper_preset_converges_where_three_iterations_fall_short():
-    from kinegraph.motion.deform import deform_frame_cloud
+    from kinegraph.motion.clouds.deform import deform_frame_cloud
     from kinegraph.motion.io.depth_sequence import load_depth_sequence
     from kinegraph.motion.params import preset
     from kgtest import dataset_path

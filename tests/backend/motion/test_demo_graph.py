@@ -2,7 +2,7 @@
 
 from kinegraph.motion.params import preset
 from kinegraph.motion.pipeline import build_graph
-from kinegraph.motion.synthetic import demo_motions
+from kinegraph.motion.synth.synthetic import demo_motions
 
 
 def test_demo_graph_connects_every_ordered_pair():

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kgtest import dataset_path
-from kinegraph.motion.distance import (
+from kinegraph.motion.graph.distance import (
     dist_motion,
     dist_motion_band,
     dist_motion_blocks,

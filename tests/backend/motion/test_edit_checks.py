@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from kinegraph.motion.edit_checks import check_edits
+from kinegraph.motion.graph.edit_checks import check_edits
 
 FRAMES = {"m1": 100, "m2": 80}
 

@@ -13,14 +13,14 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from kinegraph.motion import fitting
+from kinegraph.motion.clouds import fitting
 from kinegraph.motion.params import preset
 
 
 @pytest.fixture(scope="module")
 def prepared():
     from kinegraph.motion.pipeline import _prepare
-    from kinegraph.motion.workloads import paper4
+    from kinegraph.motion.synth.workloads import paper4
 
     return _prepare(paper4(frames=300, points_per_frame=3000, cache=False), 30.0)
 
@@ -59,7 +59,7 @@ def test_pruned_exemplar_search_picks_what_the_full_grid_picks(prepared, distanc
 
 
 def test_frame_solver_matches_a_direct_sparse_solve(prepared):
-    from kinegraph.motion import deform
+    from kinegraph.motion.clouds import deform
 
     m = prepared[0]
     f = int(np.flatnonzero(m.valid)[40])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kinegraph.motion import Motion
-from kinegraph.motion.fitting import (
+from kinegraph.motion.clouds.fitting import (
     RepairParams,
     fit_error_pairs,
     fit_error_to_skeletons,

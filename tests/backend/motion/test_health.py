@@ -3,10 +3,10 @@ playback model's rules (docs/graph-json.md "Playback"), the same as the latency 
 
 import numpy as np
 
-from kinegraph.motion.health import graph_health
-from kinegraph.motion.loops import Loop
-from kinegraph.motion.playback import model_of
-from kinegraph.motion.transitions import Transition
+from kinegraph.motion.graph.health import graph_health
+from kinegraph.motion.graph.loops import Loop
+from kinegraph.motion.graph.playback import model_of
+from kinegraph.motion.graph.transitions import Transition
 
 
 def _health(ids, frames, loops, ts, n=2):

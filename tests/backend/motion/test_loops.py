@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from kinegraph.motion.distance import dist_motion_reference
-from kinegraph.motion.loops import find_loop
+from kinegraph.motion.graph.distance import dist_motion_reference
+from kinegraph.motion.graph.loops import find_loop
 from kinegraph.motion.params import preset, with_overrides
-from kinegraph.motion.synthetic import synthetic_motion
+from kinegraph.motion.synth.synthetic import synthetic_motion
 
 
 def _sawtooth(F=40, T=12):
@@ -75,7 +75,7 @@ def test_default_loop_avoids_long_tracking_dropouts():
 
 
 def test_row_chunks_find_the_same_loop(monkeypatch):
-    import kinegraph.motion.loops as loops_mod
+    import kinegraph.motion.graph.loops as loops_mod
 
     m = synthetic_motion("march in place", reps=8, period_s=1.25, fps=30, seed=4)
     whole = find_loop(m.joints, m.valid, preset("default"))

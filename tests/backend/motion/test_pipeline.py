@@ -5,15 +5,15 @@ import json
 import numpy as np
 import pytest
 
-from kinegraph.motion.align import fit_alignment
+from kinegraph.motion.graph.align import fit_alignment
 from kinegraph.motion.cancel import Cancelled
-from kinegraph.motion.graph_json import check_graph_json
-from kinegraph.motion.playback import model_from_graph_json
+from kinegraph.motion.io.graph_json import check_graph_json
+from kinegraph.motion.graph.playback import model_from_graph_json
 from kinegraph.motion.params import preset, with_overrides
 from kinegraph.motion.pipeline import GraphResult, apply_edits, build_graph
-from kinegraph.motion.transitions import find_transitions
+from kinegraph.motion.graph.transitions import find_transitions
 from kinegraph.motion.types import Motion
-from kinegraph.motion.synthetic import demo_motions
+from kinegraph.motion.synth.synthetic import demo_motions
 
 
 def _dm(A, B, p, q, N, aligned=False):
@@ -280,7 +280,7 @@ def test_graph_json_checker_names_the_broken_field(result):
 
 
 def test_edited_transition_gets_a_floor_alignment(motions):
-    from kinegraph.motion.synthetic import synthetic_motion
+    from kinegraph.motion.synth.synthetic import synthetic_motion
 
     a = synthetic_motion("squat", reps=3, period_s=3.0, fps=30, seed=1, noise=False)
     b = synthetic_motion("squat", reps=3, period_s=3.0, fps=30, seed=2, noise=False, position=(0.4, 0.0, 3.0))
@@ -306,7 +306,7 @@ def test_a_motion_too_short_for_any_edge_is_refused_by_name_and_one_just_long_en
 
 
 def test_window_sums_of_a_motion_shorter_than_the_window():
-    from kinegraph.motion.align import _window_sums
+    from kinegraph.motion.graph.align import _window_sums
 
     for F in (1, 2, 3, 7, 12):
         C = np.random.default_rng(F).normal(size=(F, 4))

@@ -1,4 +1,4 @@
-"""The /2 playback model (kinegraph.motion.playback; docs/graph-json.md "Playback (format /2)").
+"""The /2 playback model (kinegraph.motion.graph.playback; docs/graph-json.md "Playback (format /2)").
 
 Small hand-made graphs: the Player, stepped frame by frame, does what PlaybackModel promised, and
 the two disagreements of format /1 that issue 10 names stay fixed:
@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 
-from kinegraph.motion.playback import Edge, PlaybackModel, Player, model_from_graph_json
+from kinegraph.motion.graph.playback import Edge, PlaybackModel, Player, model_from_graph_json
 
 E = Edge
 

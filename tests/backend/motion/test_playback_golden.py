@@ -1,4 +1,4 @@
-"""The golden playback cases (tests/golden/playback_cases.json) hold what kinegraph.motion.playback
+"""The golden playback cases (tests/golden/playback_cases.json) hold what kinegraph.motion.graph.playback
 answers on their stored graphs; the JavaScript player is checked against the same file
 (tests/web/viewer/golden.test.mjs).
 
@@ -17,7 +17,7 @@ import pytest
 
 from golden.make_playback_cases import (OUT, case_of, cases_of, dumps, playback_graph, real_graph, stored_graphs)
 from kgtest import dataset_path
-from kinegraph.motion.playback import model_from_graph_json
+from kinegraph.motion.graph.playback import model_from_graph_json
 
 REGENERATE = "playback.py's answers on the stored graphs changed: regenerate with .venv/bin/python tests/golden/make_playback_cases.py"
 

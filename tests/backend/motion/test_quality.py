@@ -4,11 +4,11 @@ import math
 
 import numpy as np
 
-from kinegraph.motion.loops import Loop
-from kinegraph.motion.playback import model_of
-from kinegraph.motion.transitions import Transition
-from kinegraph.motion.quality import peak_accel, seam_jerk, switch_latency
-from kinegraph.motion.splice import make_splice
+from kinegraph.motion.graph.loops import Loop
+from kinegraph.motion.graph.playback import model_of
+from kinegraph.motion.graph.transitions import Transition
+from kinegraph.motion.graph.quality import peak_accel, seam_jerk, switch_latency
+from kinegraph.motion.graph.splice import make_splice
 
 
 def test_peak_accel_by_hand():

@@ -9,12 +9,12 @@ import pytest
 from scipy.signal import find_peaks
 
 from kgtest import dataset_path
-from kinegraph.motion.activity import joint_speed
+from kinegraph.motion.graph.activity import joint_speed
 from kinegraph.motion.io import load_motions
-from kinegraph.motion.loops import find_loop
+from kinegraph.motion.graph.loops import find_loop
 from kinegraph.motion.params import preset, with_overrides
 from kinegraph.motion.pipeline import build_graph
-from kinegraph.motion.playback import model_of
+from kinegraph.motion.graph.playback import model_of
 
 KG = ("06-Raise-your-arm", "10-Put-your-hands-on-your-hips-and-lean", "12-Put-your-hands-on-your-hips-and-twist",
       "13-Touch-your-toes", "14-Do-a-forward-lunge", "15-Lift-your-leg", "17-Walk-in-place", "19-Run-in-place",

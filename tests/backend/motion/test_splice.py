@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from kinegraph.motion.align import Alignment
-from kinegraph.motion.splice import junction_frames, junction_ok, make_splice, spline_junction
+from kinegraph.motion.graph.align import Alignment
+from kinegraph.motion.graph.splice import junction_frames, junction_ok, make_splice, spline_junction
 
 
 def test_junction_frames_n2_match_the_paper():

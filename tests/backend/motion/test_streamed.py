@@ -1,4 +1,4 @@
-"""Clouds mapped from their files (motion/streamed.py, io.npz.open_npz_mapped; issue 16, item 1)."""
+"""Clouds mapped from their files (motion/clouds/streamed.py, io.npz.open_npz_mapped; issue 16, item 1)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from kinegraph.motion.io import load_npz, save_npz
 from kinegraph.motion.io.npz import open_npz_mapped
 from kinegraph.motion.params import RepairParams, preset
 from kinegraph.motion.pipeline import build_graph
-from kinegraph.motion.streamed import is_mapped, mapped_bytes, release
+from kinegraph.motion.clouds.streamed import is_mapped, mapped_bytes, release
 from kinegraph.motion.types import Motion
 
 
@@ -93,7 +93,7 @@ def test_release_gives_the_pages_of_a_read_cloud_back(tmp_path):
 def small_session():
     """The demo exercises with cheap clouds (points scattered about the true joints) and both
     arms thrown 58 cm off in every 20th frame, so repair has suspects; no actor render (fast)."""
-    from kinegraph.motion.synthetic import demo_motions
+    from kinegraph.motion.synth.synthetic import demo_motions
 
     out = []
     for i, m in enumerate(demo_motions(0)):
@@ -123,7 +123,7 @@ def test_a_build_from_mapped_clouds_is_the_build_from_loaded_ones(tmp_path, smal
 
 
 def test_a_bounded_exemplar_pool_still_repairs_and_a_large_bound_changes_nothing(small_session):
-    from kinegraph.motion.fitting import _bounded, repair_motions
+    from kinegraph.motion.clouds.fitting import _bounded, repair_motions
 
     assert list(_bounded(10, 0)) == list(range(10)) and list(_bounded(10, 20)) == list(range(10))
     k = _bounded(1000, 100)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kinegraph.motion.joints import KINECT_V1_BONES, KINECT_V1_NAMES
-from kinegraph.motion.synthetic import SYNTHETIC_KINDS, SyntheticNoise, demo_motions, synthetic_motion
+from kinegraph.motion.synth.synthetic import SYNTHETIC_KINDS, SyntheticNoise, demo_motions, synthetic_motion
 
 HIP, HEAD, HAND_L, HAND_R, SHOULDER_R, KNEE_L, KNEE_R, ANKLE_L = 0, 3, 7, 11, 8, 13, 17, 14
 

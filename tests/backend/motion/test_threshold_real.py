@@ -25,9 +25,9 @@ import pytest
 from scipy.signal import find_peaks
 
 from kgtest import dataset_path
-from kinegraph.motion.activity import analyse_activity
-from kinegraph.motion.align import aligned_dist_motion
-from kinegraph.motion.distance import dist_motion
+from kinegraph.motion.graph.activity import analyse_activity
+from kinegraph.motion.graph.align import aligned_dist_motion
+from kinegraph.motion.graph.distance import dist_motion
 from kinegraph.motion.io import load_motions
 from kinegraph.motion.resample import resample
 

@@ -2,11 +2,11 @@
 
 import numpy as np
 
-from kinegraph.motion.distance import dist_motion_reference
-from kinegraph.motion.loops import Loop, find_loop
+from kinegraph.motion.graph.distance import dist_motion_reference
+from kinegraph.motion.graph.loops import Loop, find_loop
 from kinegraph.motion.params import preset, with_overrides
-from kinegraph.motion.synthetic import synthetic_motion
-from kinegraph.motion.transitions import find_transitions, search_ranges
+from kinegraph.motion.synth.synthetic import synthetic_motion
+from kinegraph.motion.graph.transitions import find_transitions, search_ranges
 
 
 def _pair():

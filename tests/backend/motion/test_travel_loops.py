@@ -13,14 +13,14 @@ import pytest
 from scipy.signal import find_peaks
 
 from kgtest import dataset_path
-from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_band
+from kinegraph.motion.graph.align import Alignment, aligned_dist_motion, aligned_dist_motion_band
 from kinegraph.motion.io import load_motions
-from kinegraph.motion.loops import find_loop, travel_velocity
+from kinegraph.motion.graph.loops import find_loop, travel_velocity
 from kinegraph.motion.params import preset, with_overrides
-from kinegraph.motion.quality import accel_reference, peak_accel, seam_jerk
+from kinegraph.motion.graph.quality import accel_reference, peak_accel, seam_jerk
 from kinegraph.motion.resample import resample
-from kinegraph.motion.splice import make_splice
-from kinegraph.motion.synthetic import synthetic_motion
+from kinegraph.motion.graph.splice import make_splice
+from kinegraph.motion.synth.synthetic import synthetic_motion
 
 FPS = 30.0
 IN_PLACE = with_overrides(preset("default"), {"loops.travel_min_speed": "inf"})  # loops as before this change

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kinegraph.motion import synthetic
-from kinegraph.motion.actor import true_joints_from_meta
-from kinegraph.motion.workloads import Paper4Spec, demo_motions_with_clouds, paper4
+from kinegraph.motion.synth import synthetic
+from kinegraph.motion.synth.actor import true_joints_from_meta
+from kinegraph.motion.synth.workloads import Paper4Spec, demo_motions_with_clouds, paper4
 
 # the reference exercises, shortened (and at 320x240) so that a test generates them in seconds
 SMALL = Paper4Spec(periods_s=(1.0, 0.5, 1.0, 0.6), idle_s=0.2, camera_mode="320x240")

@@ -97,7 +97,7 @@ test( 'health messages in English read as the server\'s own warnings', () => {
 	// a real build (the paper preset on two synthetic motions leaves warnings), its health as graph.json has it
 	const py = spawnSync( join( REPO, '.venv/bin/python' ), [ '-c', [
 		'import json',
-		'from kinegraph.motion.synthetic import demo_motions',
+		'from kinegraph.motion.synth.synthetic import demo_motions',
 		'from kinegraph.motion.params import preset',
 		'from kinegraph.motion.pipeline import build_graph',
 		'print(json.dumps(build_graph(demo_motions()[:3], preset("paper")).to_json()["health"]))',

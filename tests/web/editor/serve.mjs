@@ -27,7 +27,7 @@ export function demoMotionFiles( count = 2 ) {
 	const py = spawnSync( join( REPO, '.venv/bin/python' ), [ '-c', `
 import sys
 from kinegraph.motion.io import save_npz
-from kinegraph.motion.synthetic import demo_motions
+from kinegraph.motion.synth.synthetic import demo_motions
 for m in demo_motions()[:int(sys.argv[2])]:
     save_npz(m.replace(points=None, point_offsets=None, colors=None), sys.argv[1] + "/" + m.name.replace(" ", "_") + ".npz")
 `, dir, String( count ) ] );

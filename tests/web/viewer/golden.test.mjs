@@ -1,5 +1,5 @@
 // The JavaScript playback model and player (viewer/src/playback-model.js, graph-player.js) against the Python reference
-// (backend/kinegraph/motion/playback.py) on the golden cases tests/golden/playback_cases.json
+// (backend/kinegraph/motion/graph/playback.py) on the golden cases tests/golden/playback_cases.json
 // (real builds and a hand-made graph; made by tests/golden/make_playback_cases.py). Waits are
 // whole numbers of steps and compared exactly; world matrices to 1e-9.
 import { test } from 'node:test';

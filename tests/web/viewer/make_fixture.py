@@ -109,7 +109,7 @@ def main() -> None:
     if args.pipeline:
         from kinegraph.motion.params import preset
         from kinegraph.motion.pipeline import build_graph
-        from kinegraph.motion.synthetic import demo_motions
+        from kinegraph.motion.synth.synthetic import demo_motions
         from kinegraph.viewer_package import encode_package
 
         files = encode_package(build_graph(demo_motions(), preset("default")))

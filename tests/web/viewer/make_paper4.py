@@ -17,7 +17,7 @@ from pathlib import Path
 
 from kinegraph.motion.params import preset
 from kinegraph.motion.pipeline import build_graph
-from kinegraph.motion.workloads import paper4
+from kinegraph.motion.synth.workloads import paper4
 from kinegraph.viewer_package import dequantise, encode_package, quantise_frame
 
 

@@ -23,7 +23,7 @@ def main() -> None:
     import kinegraph.viewer_package as vp
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
-    from kinegraph.motion.workloads import default_cache_dir, session20
+    from kinegraph.motion.synth.workloads import default_cache_dir, session20
 
     ap = argparse.ArgumentParser()
     ap.add_argument("out")

@@ -21,7 +21,7 @@ import numpy as np
 
 from kinegraph.motion.io.npz import save_npz
 from kinegraph.motion.joints import KINECT_V1_BONES
-from kinegraph.motion.synthetic import demo_motions
+from kinegraph.motion.synth.synthetic import demo_motions
 
 NAMES = ["腕上げ arm raise", "squat", "wave", "march"]
 

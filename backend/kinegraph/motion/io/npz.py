@@ -244,7 +244,7 @@ def open_npz_mapped(path: str | os.PathLike, *, source: str | None = None, name:
 
     The skeleton arrays are read; the cloud arrays are read-only memory maps of the file's
     uncompressed members, so a step reads only the frames it touches, and
-    ``kinegraph.motion.streamed.release`` gives their pages back when the step is done.
+    ``kinegraph.motion.clouds.streamed.release`` gives their pages back when the step is done.
     A deflated file is loaded whole (``load_npz``).
 
     Raises

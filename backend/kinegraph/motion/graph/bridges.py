@@ -31,16 +31,16 @@ import math
 
 import numpy as np
 
-from kinegraph.motion.activity import active_part, joint_speed
+from kinegraph.motion.graph.activity import active_part, joint_speed
 from kinegraph.motion.cancel import check
-from kinegraph.motion.align import aligned_dist_motion_bounded, aligned_dist_motion_pairs, pair_alignment
-from kinegraph.motion.distance import dist_motion
-from kinegraph.motion.loops import Loop, splice_ready
+from kinegraph.motion.graph.align import aligned_dist_motion_bounded, aligned_dist_motion_pairs, pair_alignment
+from kinegraph.motion.graph.distance import dist_motion
+from kinegraph.motion.graph.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
-from kinegraph.motion.playback import model_of
-from kinegraph.motion.quality import accel_reference, seam_jerk
-from kinegraph.motion.splice import make_splice
-from kinegraph.motion.transitions import Query, Transition, motion_ranges, pair_search
+from kinegraph.motion.graph.playback import model_of
+from kinegraph.motion.graph.quality import accel_reference, seam_jerk
+from kinegraph.motion.graph.splice import make_splice
+from kinegraph.motion.graph.transitions import Query, Transition, motion_ranges, pair_search
 
 #: Candidates per loop (the best by the wait they save) tried on the graph's figures in each round
 #: of ``add_shortcuts``. 2 rather than 1: the second best often helps more pairs onward (on four

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from kinegraph.motion.align import Alignment
+from kinegraph.motion.graph.align import Alignment
 
 __all__ = ["Splice", "junction_frames", "junction_ok", "spline_junction", "make_splice"]
 

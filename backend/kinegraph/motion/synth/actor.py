@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kinegraph.motion.actor_raycast import raycast
+from kinegraph.motion.synth.actor_raycast import raycast
 from kinegraph.motion.camera import DepthCamera, KinectNoise, apply_kinect_depth
 from kinegraph.motion.joints import KINECT_V1_BONES
 from kinegraph.motion.types import Motion

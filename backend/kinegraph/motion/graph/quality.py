@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from kinegraph.motion.playback import PlaybackModel
-from kinegraph.motion.splice import Splice
+from kinegraph.motion.graph.playback import PlaybackModel
+from kinegraph.motion.graph.splice import Splice
 
 __all__ = ["peak_accel", "accel_reference", "seam_jerk", "switch_latency"]
 

@@ -36,7 +36,7 @@ import numpy as np
 
 from kinegraph.motion.joints import KINECT_V1_BONES
 from kinegraph.motion.params import DISTANCES, RepairParams
-from kinegraph.motion.streamed import release
+from kinegraph.motion.clouds.streamed import release
 from kinegraph.motion.types import Motion
 
 __all__ = [

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from kinegraph.motion.loops import Loop
-from kinegraph.motion.playback import PlaybackModel
-from kinegraph.motion.transitions import Transition
+from kinegraph.motion.graph.loops import Loop
+from kinegraph.motion.graph.playback import PlaybackModel
+from kinegraph.motion.graph.transitions import Transition
 
 __all__ = ["Health", "graph_health"]
 

@@ -31,13 +31,13 @@ import numba
 import numpy as np
 from scipy.ndimage import minimum_filter
 
-from kinegraph.motion.activity import joint_speed
+from kinegraph.motion.graph.activity import joint_speed
 from kinegraph.motion.cancel import check
-from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_bounded, alignment_from_pair, pair_alignment
-from kinegraph.motion.distance import dist_motion
-from kinegraph.motion.loops import Loop, splice_ready
+from kinegraph.motion.graph.align import Alignment, aligned_dist_motion, aligned_dist_motion_bounded, alignment_from_pair, pair_alignment
+from kinegraph.motion.graph.distance import dist_motion
+from kinegraph.motion.graph.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
-from kinegraph.motion.playback import Edge, PlaybackModel, model_of
+from kinegraph.motion.graph.playback import Edge, PlaybackModel, model_of
 
 __all__ = ["Transition", "Query", "search_ranges", "motion_ranges", "find_transitions", "find_skips", "drop_idle_skips", "pair_search", "pair_candidates",
            "pair_cost", "in_loop"]

@@ -23,8 +23,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from kinegraph.motion import actor, actor_raycast, camera, synthetic
-from kinegraph.motion.actor import corrupt_skeletons, render_motion
+from kinegraph.motion import camera
+from kinegraph.motion.synth import actor, actor_raycast, synthetic
+from kinegraph.motion.synth.actor import corrupt_skeletons, render_motion
 from kinegraph.motion.camera import DepthCamera
 from kinegraph.motion.types import Motion
 
@@ -268,7 +269,7 @@ def _session_take(path: str, index: int, spec: Session20Spec) -> Motion:
     turns) with fresh joint noise per repeat until ``spec.frames`` frames, staged before the camera."""
     import numpy as np
 
-    from kinegraph.motion.actor import stage_before_camera
+    from kinegraph.motion.synth.actor import stage_before_camera
     from kinegraph.motion.io import load_motions
 
     take = load_motions(path)[0]

@@ -34,12 +34,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import minimum_filter
 
-from kinegraph.motion.activity import Activity, analyse_activity
-from kinegraph.motion.align import Alignment, aligned_dist_motion, aligned_dist_motion_band, alignment_from_pair
-from kinegraph.motion.distance import dist_motion_band
+from kinegraph.motion.graph.activity import Activity, analyse_activity
+from kinegraph.motion.graph.align import Alignment, aligned_dist_motion, aligned_dist_motion_band, alignment_from_pair
+from kinegraph.motion.graph.distance import dist_motion_band
 from kinegraph.motion.params import GraphParams
-from kinegraph.motion.quality import accel_reference, seam_jerk
-from kinegraph.motion.splice import make_splice
+from kinegraph.motion.graph.quality import accel_reference, seam_jerk
+from kinegraph.motion.graph.splice import make_splice
 
 __all__ = ["Loop", "LoopSearch", "find_loop", "splice_ready", "travel_velocity"]
 

@@ -1,0 +1,3 @@
+"""Point clouds (docs/clouds.md): skeletons checked and repaired against their clouds (``fitting``),
+clouds deformed to follow spliced skeletons (``deform``, Embedded Deformation), cloud figures
+(``cloud_metrics``) and clouds mapped from their files a frame range at a time (``streamed``)."""

@@ -1,0 +1,4 @@
+"""The motion-graph method (docs/method.md): DistMotion (``distance``, ``align``), the activity of a
+take (``activity``), self-loops (``loops``), transitions and skips (``transitions``), bridges and
+shortcuts (``bridges``), splices (``splice``), the playback model (``playback``) and what is
+measured on it (``quality``, ``health``), and the checks of hand edits (``edit_checks``)."""
