@@ -49,6 +49,8 @@ def main() -> None:
         mo = result.motions[result.index(h["motion"])]
         for f in range(h["first"], h["first"] + h["count"], 5):
             pts = mo.cloud(f)
+            if not len(pts):  # a frame whose figure the camera did not see (no points to measure)
+                continue
             q, lo, ext = quantise_frame(pts, man["quantisation"]["position_bits"])
             e = np.linalg.norm(dequantise(q, lo, ext, man["quantisation"]["position_bits"]) - pts, axis=1)
             sq += float((e**2).sum())

@@ -468,7 +468,10 @@ def find_skips(
         F = len(joints[a])
         (r0, r1), (l0, _) = ranges[a]
         rows = (r0, r1)
-        cols = (max(l0 - 1, 0), min(r1 - 1, F - 2))  # land no later than the last place to leave
+        # land before the motion's last exit, so the player plays on to it: a landing past every
+        # exit would only reach one by the hard cut of rule 4 (and widen the frames a package holds)
+        last_entry = max(model.trans[u].entry for u in model.out[a])
+        cols = (max(l0 - 1, 0), min(last_entry - n - 1, F - 2))  # q: lands at q + n, entry >= that + 1
         if J == 0 or r1 < r0 or cols[1] < cols[0]:
             continue
         found, aligns = pair_search(joints[a], valid[a], candidate[a], joints[a], valid[a], candidate[a], rows, cols, params, mask, J,
