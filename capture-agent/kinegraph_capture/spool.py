@@ -21,6 +21,7 @@ import fcntl
 import json
 import os
 import re
+import threading
 import time
 import uuid
 from dataclasses import dataclass
@@ -40,8 +41,11 @@ def _fsync_dir(path: Path) -> None:
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that a crash leaves either the old file or the new one."""
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
+    """Write ``data`` to ``path`` so that a crash leaves either the old file or the new one.
+
+    The temporary file's name is unique per call (process id and a random part): the recorder
+    and the live uploader are two threads of one process writing the same manifest."""
+    tmp = path.with_name(path.name + f".{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp")
     with open(tmp, "wb") as f:
         f.write(data)
         f.flush()
@@ -64,6 +68,17 @@ class TakeLocked(RuntimeError):
     """Another process is recording this take."""
 
 
+_MANIFEST_LOCKS: dict[str, threading.Lock] = {}
+_MANIFEST_LOCKS_GUARD = threading.Lock()
+
+
+def _manifest_lock(folder: Path) -> threading.Lock:
+    """The one lock of a take's manifest within this process (threads of a recorder and an uploader)."""
+    key = str(Path(folder).resolve())
+    with _MANIFEST_LOCKS_GUARD:
+        return _MANIFEST_LOCKS.setdefault(key, threading.Lock())
+
+
 class Take:
     """One spooled take (see the module docstring for its files)."""
 
@@ -80,11 +95,14 @@ class Take:
         return json.loads((self.folder / "manifest.json").read_text())
 
     def update_manifest(self, **fields) -> dict:
-        """Replace fields of the manifest atomically; returns the new manifest."""
-        m = self.manifest
-        m.update(fields)
-        write_atomic(self.folder / "manifest.json", json.dumps(m, indent=1, sort_keys=True).encode())
-        return m
+        """Replace fields of the manifest atomically; returns the new manifest. Read, update and
+        write hold the take's manifest lock, so the recorder's and the live uploader's threads
+        never lose each other's fields."""
+        with _manifest_lock(self.folder):
+            m = self.manifest
+            m.update(fields)
+            write_atomic(self.folder / "manifest.json", json.dumps(m, indent=1, sort_keys=True).encode())
+            return m
 
     @property
     def id(self) -> str:

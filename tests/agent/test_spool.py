@@ -91,6 +91,35 @@ def test_manifest_is_replaced_atomically(tmp_path):
     assert not [p for p in os.listdir(take.folder) if p.endswith(".tmp")]
 
 
+def test_threads_updating_one_manifest_lose_nothing(tmp_path):
+    """The recorder and the live uploader update one take's manifest from two threads: every field
+    either writes lands, and no write fails on the other's temporary file (CI saw 'No such file'
+    renaming manifest.json.<pid>.tmp when both wrote at once)."""
+    import threading
+
+    take, _ = make_take(Spool(tmp_path), 1)
+    errors: list[BaseException] = []
+    start = threading.Barrier(6)
+
+    def writer(k: int) -> None:
+        try:
+            start.wait()
+            for i in range(40):
+                take.update_manifest(**{f"w{k}": i})
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=writer, args=(k,)) for k in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors[:3]
+    m = take.manifest
+    assert all(m[f"w{k}"] == 39 for k in range(6)), {k: v for k, v in m.items() if k.startswith("w")}
+    assert not list(take.folder.glob("*.tmp"))
+
+
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 
