@@ -17,7 +17,7 @@ const TOP = ( 1 << BITS ) - 1;
 const ALIGN = 4; // section offsets are multiples of 4 (viewer-package.md)
 
 //: the joint sets whose bones the previews draw, as kinegraph.motion.joints (KINECT_V1_NAMES,
-//: KINECT_V1_BONES); like the tablet package (viewer_package.py), other sets get no bones
+//: KINECT_V1_BONES); like the tablet package (motion/io/viewer_package), other sets get no bones
 export const JOINT_SETS = {
 	kinect_v1: {
 		names: [

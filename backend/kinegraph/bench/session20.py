@@ -44,7 +44,7 @@ def measure(workload: str, quick: bool) -> dict:
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
     from kinegraph.motion.synth.workloads import paper4, session20
-    from kinegraph.viewer_package import encode_package
+    from kinegraph.motion.io.viewer_package import encode_package
 
     warm = _warm_up()
     t0 = time.perf_counter()

@@ -76,7 +76,7 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
     run.progress("saving", LOAD + CORE)
     package_error = package_reason = None
     try:
-        from kinegraph.viewer_package import encode_package
+        from kinegraph.motion.io.viewer_package import encode_package
     except ImportError:  # the viewer package encoder is optional for building
         encode_package = None
 

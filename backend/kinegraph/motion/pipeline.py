@@ -39,7 +39,7 @@ from kinegraph.motion.graph.align import Alignment
 from kinegraph.motion.graph.bridges import add_bridges, add_shortcuts, bridge_half_width
 from kinegraph.motion.cancel import Cancel, Cancelled, check
 from kinegraph.motion.clouds.cloud_metrics import cloud_quality
-from kinegraph.motion.clouds.deform import SplicedClouds, deform_splices
+from kinegraph.motion.clouds.deform_splices import SplicedClouds, deform_splices
 from kinegraph.motion.graph.edit_checks import check_edits, loop_ends
 from kinegraph.motion.clouds.fitting import RepairReport, repair_motions
 from kinegraph.motion.io.graph_json import FORMAT, check_graph_json

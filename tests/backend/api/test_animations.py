@@ -129,7 +129,7 @@ def test_motion_in_use_cannot_be_deleted(built):
 
 
 def test_a_build_publishes_a_viewer_package_the_tablet_can_decode(built):
-    from kinegraph.viewer_package import decode_package
+    from kinegraph.motion.io.viewer_package import decode_package
 
     client, anim, job = built
     j = client.get(f"/api/v1/jobs/{job['id']}", headers=auth()).json()

@@ -24,7 +24,7 @@ def app_client(tmp_path):
 
 
 def test_a_cancel_during_cloud_deformation_ends_cancelled_and_stores_nothing(app_client, monkeypatch):
-    import kinegraph.motion.clouds.deform as deform
+    import kinegraph.motion.clouds.deform_splices as deform_splices
     from kinegraph.db.models import Job
     from kinegraph.jobs.context import JobContext, JobHandle
     from kinegraph.jobs.functions import run_job
@@ -44,7 +44,7 @@ def test_a_cancel_during_cloud_deformation_ends_cancelled_and_stores_nothing(app
         return real_cancelled(self)
 
     monkeypatch.setattr(JobHandle, "cancelled", cancelled)
-    real_frame = deform.deform_frame_cloud
+    real_frame = deform_splices.deform_frame_cloud
     deformed: list[int] = []
     first = threading.Lock()
 
@@ -60,7 +60,7 @@ def test_a_cancel_during_cloud_deformation_ends_cancelled_and_stores_nothing(app
                     time.sleep(0.05)
         return real_frame(*a, **kw)
 
-    monkeypatch.setattr(deform, "deform_frame_cloud", frame)
+    monkeypatch.setattr(deform_splices, "deform_frame_cloud", frame)
     assert run_job(JobContext(settings, app.state.session_factory, app.state.blobs), job_id) == "cancelled"
     assert deformed, "the build reached cloud deformation"
     job = client.get(f"/api/v1/jobs/{job_id}", headers=auth()).json()

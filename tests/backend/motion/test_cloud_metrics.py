@@ -7,7 +7,8 @@ import pytest
 
 from kinegraph.motion import Motion
 from kinegraph.motion.clouds.cloud_metrics import chamfer, chamfer_reference, fit_summary, junction_clouds, shape_gap, summarize
-from kinegraph.motion.clouds.deform import DeformParams, deform_splices
+from kinegraph.motion.clouds.deform_splices import deform_splices
+from kinegraph.motion.params import DeformParams
 from kinegraph.motion.graph.splice import make_splice
 from kgtest import capsule_cloud
 

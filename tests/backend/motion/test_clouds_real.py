@@ -15,9 +15,9 @@ from kgtest import dataset_path
 from kinegraph.motion.synth.actor import corrupt_skeletons, render_motion
 from kinegraph.motion.camera import DepthCamera
 from kinegraph.motion.clouds.cloud_metrics import chamfer
-from kinegraph.motion.clouds.deform import DeformParams, deform_frame_cloud
+from kinegraph.motion.clouds.deform_splices import deform_frame_cloud
 from kinegraph.motion.clouds.fitting import fit_errors, repair_motions
-from kinegraph.motion.params import preset
+from kinegraph.motion.params import DeformParams, preset
 from kinegraph.motion.synth.synthetic import synthetic_motion
 
 CLOSE_M = 0.05  # a repaired skeleton is "close" when its mean joint error is below 5 cm

@@ -214,7 +214,7 @@ def test_last_step_bounds_how_far_the_last_iteration_moved_the_points():
 
 
 def test_real_frame_paper_preset_converges_where_three_iterations_fall_short():
-    from kinegraph.motion.clouds.deform import deform_frame_cloud
+    from kinegraph.motion.clouds.deform_splices import deform_frame_cloud
     from kinegraph.motion.io.depth_sequence import load_depth_sequence
     from kinegraph.motion.params import preset
     from kgtest import dataset_path

@@ -59,23 +59,23 @@ def test_pruned_exemplar_search_picks_what_the_full_grid_picks(prepared, distanc
 
 
 def test_frame_solver_matches_a_direct_sparse_solve(prepared):
-    from kinegraph.motion.clouds import deform
+    from kinegraph.motion.clouds import deform_ldl, deform_splices
 
     m = prepared[0]
     f = int(np.flatnonzero(m.valid)[40])
     caught = []
-    real = deform._SPDSolver.solve
+    real = deform_ldl.SPDSolver.solve
 
     def spy(self, blocks, lam, b):
         x = real(self, blocks, lam, b)
         caught.append((self, blocks.copy(), lam, b.copy(), x))
         return x
 
-    deform._SPDSolver.solve = spy
+    deform_ldl.SPDSolver.solve = spy
     try:
-        deform.deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + 6], preset("default").deform, mask=m.joint_conf[f] > 0)
+        deform_splices.deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + 6], preset("default").deform, mask=m.joint_conf[f] > 0)
     finally:
-        deform._SPDSolver.solve = real
+        deform_ldl.SPDSolver.solve = real
     assert caught
     for solver, blocks, lam, b, x in caught:
         n = solver.n
@@ -97,13 +97,13 @@ def test_frame_solver_matches_a_direct_sparse_solve(prepared):
     # a singular matrix: RuntimeError, as SuperLU raised (embedded_deform damps more and retries)
     solver = caught[0][0]
     zero = sp.csr_matrix((solver.n, solver.n))
-    empty = deform._SPDSolver(zero + sp.identity(solver.n, format="csr") * 0.0, bi, bi.transpose(0, 2, 1))
+    empty = deform_ldl.SPDSolver(zero + sp.identity(solver.n, format="csr") * 0.0, bi, bi.transpose(0, 2, 1))
     with pytest.raises(RuntimeError, match="singular"):
         empty.solve(np.zeros_like(caught[0][1]), 0.0, np.ones(solver.n))
 
 
 def _reference_frame(pts):
-    from kinegraph.viewer_package import dequantise, morton_codes, morton_order, quantise_frame, varint_encode
+    from kinegraph.motion.io.viewer_package.codec import dequantise, morton_codes, morton_order, quantise_frame, varint_encode
 
     q, lo, ext = quantise_frame(pts, 8)
     order = morton_order(q)
@@ -114,7 +114,7 @@ def _reference_frame(pts):
 
 
 def test_block_coder_writes_the_bytes_of_the_frame_functions(prepared):
-    from kinegraph.viewer_package import _code_frames_kernel
+    from kinegraph.motion.io.viewer_package.kernels import code_frames
 
     rng = np.random.default_rng(5)
     m = prepared[2]
@@ -123,7 +123,7 @@ def test_block_coder_writes_the_bytes_of_the_frame_functions(prepared):
                np.repeat(np.array([[0.3, 0.3, 2.0]], np.float32), 50, axis=0),  # a flat box (zero extent)
                (rng.normal(size=(3000, 3)) * [0.3, 0.8, 0.2] + [0, 0, 2.5]).astype(np.float32)]
     off = np.concatenate([[0], np.cumsum([len(f) for f in frames])]).astype(np.int64)
-    boxes, buf, nbytes, order, errs = _code_frames_kernel(np.concatenate(frames), off)
+    boxes, buf, nbytes, order, errs = code_frames(np.concatenate(frames), off)
     for i, pts in enumerate(frames):
         lo, ext, ref_order, ref_data, ref_err = _reference_frame(pts)
         np.testing.assert_array_equal(boxes[i, 0], lo)
@@ -137,13 +137,13 @@ def test_block_coder_writes_the_bytes_of_the_frame_functions(prepared):
 
 
 def test_radix_unique_is_numpys_unique():
-    from kinegraph.viewer_package import _unique24
+    from kinegraph.motion.io.viewer_package.kernels import unique24
 
     rng = np.random.default_rng(9)
     for keys in (rng.integers(0, 1 << 24, 5000), rng.integers(0, 40, 3000), np.zeros(1, np.int64), np.zeros(0, np.int64),
                  np.array([(1 << 24) - 1, 0, 5, 5, (1 << 24) - 1])):
         keys = keys.astype(np.uint32)
-        u, inv, cnt = _unique24(keys)
+        u, inv, cnt = unique24(keys)
         ru, rinv, rcnt = np.unique(keys, return_inverse=True, return_counts=True)
         np.testing.assert_array_equal(u, ru)
         np.testing.assert_array_equal(inv, rinv.ravel())

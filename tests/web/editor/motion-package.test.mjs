@@ -1,6 +1,6 @@
 // The library preview's transcoding (frontend/src/motion-package.js) without a browser: a motion's
 // npz as numpy writes it, read by npz.js, made a one-motion viewer package, read back by the
-// format's reference decoder (kinegraph.viewer_package.decode_package) and by the viewer's own
+// format's reference decoder (kinegraph.motion.io.viewer_package.decode_package) and by the viewer's own
 // ViewerPackage; its bone table against kinegraph.motion.joints; refusals that name the problem;
 // and that the editor has no renderer of its own.
 import { test } from 'node:test';
@@ -43,7 +43,7 @@ sys.stdout.buffer.write(b.getvalue())
 // decode the package in DIR with the reference decoder and compare it with the npz the arrays came from
 const CHECK = `
 import json, sys, pathlib, numpy as np
-from kinegraph.viewer_package import decode_package
+from kinegraph.motion.io.viewer_package import decode_package
 d = pathlib.Path(sys.argv[1])
 files = {p.name: p.read_bytes() for p in d.iterdir() if p.name != "source.npz"}
 pkg = decode_package(files)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from kinegraph.motion import Motion
-from kinegraph.viewer_package import MANIFEST, SpliceFrames, decode_package, encode_graph
+from kinegraph.motion.io.viewer_package import MANIFEST, SpliceFrames, decode_package, encode_graph
 
 FPS = 30.0
 
@@ -110,7 +110,7 @@ def main() -> None:
         from kinegraph.motion.params import preset
         from kinegraph.motion.pipeline import build_graph
         from kinegraph.motion.synth.synthetic import demo_motions
-        from kinegraph.viewer_package import encode_package
+        from kinegraph.motion.io.viewer_package import encode_package
 
         files = encode_package(build_graph(demo_motions(), preset("default")))
     else:

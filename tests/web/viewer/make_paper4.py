@@ -18,7 +18,8 @@ from pathlib import Path
 from kinegraph.motion.params import preset
 from kinegraph.motion.pipeline import build_graph
 from kinegraph.motion.synth.workloads import paper4
-from kinegraph.viewer_package import dequantise, encode_package, quantise_frame
+from kinegraph.motion.io.viewer_package import encode_package
+from kinegraph.motion.io.viewer_package.codec import dequantise, quantise_frame
 
 
 def main() -> None:

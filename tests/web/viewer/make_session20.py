@@ -20,7 +20,7 @@ from pathlib import Path
 
 
 def main() -> None:
-    import kinegraph.viewer_package as vp
+    import kinegraph.motion.io.viewer_package as vp
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
     from kinegraph.motion.synth.workloads import default_cache_dir, session20

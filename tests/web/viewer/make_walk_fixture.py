@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from kinegraph.motion import Motion
-from kinegraph.viewer_package import SpliceFrames, encode_graph
+from kinegraph.motion.io.viewer_package import SpliceFrames, encode_graph
 
 FPS = 30.0
 F = 100

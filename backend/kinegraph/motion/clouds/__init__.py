@@ -1,3 +1,4 @@
 """Point clouds (docs/clouds.md): skeletons checked and repaired against their clouds (``fitting``),
-clouds deformed to follow spliced skeletons (``deform``, Embedded Deformation), cloud figures
+clouds deformed to follow spliced skeletons (``deform``, Embedded Deformation, with its graph
+``deform_graph``, its solver ``deform_ldl`` and ``deform_splices`` for a graph's splices), cloud figures
 (``cloud_metrics``) and clouds mapped from their files a frame range at a time (``streamed``)."""

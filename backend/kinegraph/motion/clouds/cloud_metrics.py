@@ -262,7 +262,7 @@ def cloud_quality(
     splices : sequence of Splice
         All junctions, in the order of ``clouds``.
     clouds : sequence of SplicedClouds or None
-        The deformed clouds of each splice (``deform.deform_splices``).
+        The deformed clouds of each splice (``deform_splices.deform_splices``).
     spans : sequence of (int, int) or None
         One per motion: the frames lo..hi a player shows (``playback.PlaybackModel`` ranges).
     distance : {"joint", "bone"}

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from kinegraph.motion import Motion
-from kinegraph.viewer_package import (
+from kinegraph.motion.io.viewer_package import (
     FORMAT,
     MANIFEST,
     PackageParams,
@@ -16,17 +16,18 @@ from kinegraph.viewer_package import (
     decode_package,
     encode_graph,
     encode_package,
-    quantise_frame,
+)
+from kinegraph.motion.io.viewer_package.codec import (
+    color_runs_decode,
+    color_runs_encode,
     dequantise,
     morton_order,
     palette_colors,
-    color_runs_decode,
-    color_runs_encode,
+    quantise_frame,
     varint_decode,
     varint_encode,
-    graph_latency,
-    shown_frames,
 )
+from kinegraph.motion.io.viewer_package.encoder import graph_latency, shown_frames
 
 FPS = 30.0
 
