@@ -59,7 +59,8 @@ PERSONS = ("p577", "p565")
 if str(REPO / "backend") not in sys.path:
     sys.path.insert(0, str(REPO / "backend"))
 
-from kinegraph.motion.graph.playback import PlaybackModel, Player, model_from_graph_json  # noqa: E402
+from kinegraph.motion.graph.playback import PlaybackModel, model_from_graph_json  # noqa: E402
+from kinegraph.motion.graph.player import Player  # noqa: E402
 
 
 # ---------------------------------------------------------------------------- graphs

@@ -1,6 +1,6 @@
 // The motion-graph player: its state machine steps one shown frame at a time through the
 // playback model (playback-model.js) and says which block and frame to draw. One algorithm (the
-// /2 player, mirroring Python's motion/graph/playback.py Player), so one file of about 500 lines.
+// /2 player, mirroring Python's motion/graph/player.py Player), so one file of about 500 lines.
 
 import { ViewerPackage } from './viewer-package.js';
 import { playbackModelOf } from './playback-model.js';

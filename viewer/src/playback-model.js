@@ -7,7 +7,7 @@ import { MinHeap } from './min-heap.js';
 // ---------------------------------------------------------------------------------- playback
 //
 // The /2 playback rules (backend/docs/graph-json.md "Playback (format /2)"), implemented once in
-// Python (backend/kinegraph/motion/graph/playback.py: PlaybackModel, Player) and once here, mirroring it
+// Python (backend/kinegraph/motion/graph/playback.py: PlaybackModel; player.py: Player) and once here, mirroring it
 // line by line; tests/golden/playback_cases.json (made from real builds) keeps the two identical.
 //
 // An edge E (a loop or a transition) goes from frame p of motion a to frame q1 of motion b with

@@ -10,7 +10,7 @@ Clips come from
   seamlessly;
 - ``transition_clip``: a transition's 2n spliced frames, all in the source motion's coordinates
   (the target's are mapped back with the floor alignment);
-- ``route_clip``: a tour through motions as the graph's player (``motion.playback.Player``)
+- ``route_clip``: a tour through motions as the graph's player (``motion.graph.player.Player``)
   shows it: a pass of the first motion's loop, then, for each next motion, the request for it,
   the frames until the player stands at the end of the transition into it and a pass of its
   loop. Floor alignments accumulate as in the viewer.
@@ -26,7 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
-from kinegraph.motion.graph.playback import Player
+from kinegraph.motion.graph.player import Player
 
 #: a route step limit per leg (frames): a route the player cannot finish in this many is refused
 MAX_LEG_STEPS = 100_000

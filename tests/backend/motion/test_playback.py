@@ -17,7 +17,8 @@ import math
 import numpy as np
 import pytest
 
-from kinegraph.motion.graph.playback import Edge, PlaybackModel, Player, model_from_graph_json
+from kinegraph.motion.graph.playback import Edge, PlaybackModel, model_from_graph_json
+from kinegraph.motion.graph.player import Player
 
 E = Edge
 
