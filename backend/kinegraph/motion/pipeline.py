@@ -51,7 +51,8 @@ from kinegraph.motion.graph.playback import PlaybackModel, model_of
 from kinegraph.motion.graph.quality import accel_reference, seam_jerk, switch_latency
 from kinegraph.motion.graph.splice import Splice, junction_ok, make_splice
 from kinegraph.motion.clouds.streamed import release_all
-from kinegraph.motion.graph.transitions import Transition, drop_idle_skips, find_skips, find_transitions, motion_ranges, pair_cost
+from kinegraph.motion.graph.skips import drop_idle_skips, find_skips
+from kinegraph.motion.graph.transitions import Transition, find_transitions, motion_ranges, pair_cost
 from kinegraph.motion.types import Motion
 
 __all__ = ["Cancelled", "GraphResult", "build_graph", "apply_edits", "FORMAT"]

@@ -1,5 +1,5 @@
 """The motion-graph method (docs/method.md): DistMotion (``distance``, ``align``), the activity of a
-take (``activity``), self-loops (``loops``), transitions and skips (``transitions``), bridges and
+take (``activity``), self-loops (``loops``), transitions (``transitions``) and skips (``skips``), bridges and
 shortcuts (``bridges``), splices (``splice``), the playback model (``playback``, its compiled route
 search ``routes`` and a frame-by-frame ``player``) and what is
 measured on it (``quality``, ``health``), and the checks of hand edits (``edit_checks``)."""
