@@ -18,7 +18,7 @@ that exercises every rule of backend/docs/graph-json.md "Playback (format /2)", 
   of every step (flat), each request's answer, the events and the final world matrix (row-major).
 
 Every answer is computed from the stored ``graph`` (``model_from_graph_json``), so
-``tests/backend/motion/test_playback_golden.py`` recomputes the file from it and
+``tests/backend/motion/graph/test_playback_golden.py`` recomputes the file from it and
 ``tests/web/viewer/golden.test.mjs`` checks ``viewer/src/player.js`` against it.
 
 Regenerate (one command, from the repository root; needs ../shared/datasets):

@@ -22,7 +22,7 @@ import { launch, tabletContext } from './browser.mjs';
 import { modelFromManifest } from '../../../viewer/src/player.js';
 
 const KINDERGATOR = resolve( REPO, '../shared/datasets/kinect_v1/kindergator' );
-// the exercises of tests/backend/motion/test_real_graphs.py (KG), in that order
+// the exercises of tests/backend/motion/graph/test_real_graphs.py (KG), in that order
 const EXERCISES = [ '06', '10', '12', '13', '14', '15', '17', '19', '23' ];
 const ART = join( REPO, 'artifacts', 'viewer' );
 const BUILD_DEADLINE_MS = 180000; // polled: a build of nine takes seconds, a busy 2-core machine more

@@ -3,7 +3,8 @@ radix sort of 24-bit keys (Morton codes, packed RGB colours).
 
 Each kernel gives the bytes of its numpy reference in ``codec`` (``quantise_frame``,
 ``dequantise``, ``morton_order``, ``varint_encode``; ``np.unique``), which the fast-kernel
-tests (``test_fast_kernels.py``) compare them with.
+tests (``tests/backend/motion/io/viewer_package/test_viewer_package_kernels.py``) compare
+them with.
 """
 
 from __future__ import annotations

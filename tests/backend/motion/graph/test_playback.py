@@ -177,9 +177,10 @@ def test_b_reach_agrees_with_latency_and_with_a_player(g):
 def test_b_the_real_graphs_reach_what_they_report():
     """The golden real builds: reach equals finite latency, pair by pair."""
     import json
-    from pathlib import Path
 
-    doc = json.loads((Path(__file__).resolve().parents[2] / "golden" / "playback_cases.json").read_text())
+    from kgtest import REPO
+
+    doc = json.loads((REPO / "tests" / "golden" / "playback_cases.json").read_text())
     for c in doc["cases"]:
         md = model_from_graph_json(c["graph"])
         R = md.reach()
