@@ -7,7 +7,8 @@ import shutil
 
 import pytest
 
-from kgtest import capsule_cloud, dataset_path
+from bodies import capsule_cloud
+from kgtest import dataset_path
 
 KG_TAKE = "POSE-p565_06-Raise-your-arm-to-one-side-1469182494249.csv"
 

@@ -10,33 +10,13 @@ from kinegraph.motion.clouds.cloud_metrics import chamfer, chamfer_reference, fi
 from kinegraph.motion.clouds.deform_splices import deform_splices
 from kinegraph.motion.params import DeformParams
 from kinegraph.motion.graph.splice import make_splice
-from kgtest import capsule_cloud
-
-
-
-def skeleton(arm: float) -> np.ndarray:
-    """(20, 3) Kinect v1 skeleton with both arms lifted ``arm`` radians from hanging."""
-    j = np.zeros((20, 3))
-    j[0], j[1], j[2], j[3] = (0, 0, 0), (0, 0.2, 0), (0, 0.4, 0), (0, 0.56, 0)
-    for side, (s, e, w, h) in ((-1, (4, 5, 6, 7)), (1, (8, 9, 10, 11))):
-        j[s] = (side * 0.15, 0.38, 0)
-        d = np.array([side * np.sin(arm), -np.cos(arm), 0.0])
-        j[e], j[w], j[h] = j[s] + 0.23 * d, j[s] + 0.43 * d, j[s] + 0.49 * d
-    for side, (hp, k, an, f) in ((-1, (12, 13, 14, 15)), (1, (16, 17, 18, 19))):
-        j[hp], j[k], j[an], j[f] = (side * 0.08, -0.04, 0), (side * 0.08, -0.38, 0), (side * 0.08, -0.7, 0), (side * 0.08, -0.74, -0.08)
-    return j + np.array([0.0, 0.9, 2.5])
-
-
+from bodies import arms_skeleton, capsule_motion
 
 
 def arm_motion(arms: np.ndarray, n=1500, seed=0, name="m", colors=False) -> Motion:
-    rng = np.random.default_rng(seed)
-    joints = np.stack([skeleton(a) for a in arms]).astype(np.float32)
-    clouds = [capsule_cloud(sk, n, rng) for sk in joints]
-    off = np.concatenate([[0], np.cumsum([len(c) for c in clouds])]).astype(np.int64)
-    pts = np.concatenate(clouds)
-    col = rng.integers(0, 255, size=pts.shape, dtype=np.uint8) if colors else None
-    return Motion.from_joints(joints, 30, name=name, points=pts, point_offsets=off, colors=col)
+    """Capsule clouds around the ``bodies.ADULT`` skeleton lifting both arms ``arms[f]`` radians from hanging."""
+    joints = np.stack([arms_skeleton(a) for a in arms]).astype(np.float32)
+    return capsule_motion(joints, n, seed, name=name, colors=colors)
 
 
 def test_chamfer_is_symmetric_zero_on_itself_and_metres_on_a_shift():

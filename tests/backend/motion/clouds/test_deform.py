@@ -9,29 +9,13 @@ import pytest
 from scipy.spatial import cKDTree
 
 from kinegraph.motion.clouds.deform import DeformParams, edge_distortion, embedded_deform, skeleton_handles
-from kgtest import BONES
-from kgtest import capsule_cloud as _capsule_cloud
-
+from bodies import BONES, arms_skeleton
+from bodies import capsule_cloud as _capsule_cloud
 
 
 def skeleton(arm: float, elbow: float = 0.0) -> np.ndarray:
-    """(20, 3) Kinect v1 skeleton; ``arm`` lifts both arms (radians from hanging), ``elbow`` bends the right."""
-    j = np.zeros((20, 3))
-    j[0], j[1], j[2], j[3] = (0, 0, 0), (0, 0.2, 0), (0, 0.4, 0), (0, 0.56, 0)
-    for side, (s, e, w, h) in ((-1, (4, 5, 6, 7)), (1, (8, 9, 10, 11))):
-        j[s] = (side * 0.15, 0.38, 0)
-        d = np.array([side * np.sin(arm), -np.cos(arm), 0.0])
-        j[e] = j[s] + 0.23 * d
-        if side == 1 and elbow:
-            c, s_ = np.cos(elbow), np.sin(elbow)
-            d = np.array([d[0] * c - d[1] * s_, d[0] * s_ + d[1] * c, 0.0])
-        j[w] = j[e] + 0.2 * d
-        j[h] = j[w] + 0.06 * d
-    for side, (hp, k, an, f) in ((-1, (12, 13, 14, 15)), (1, (16, 17, 18, 19))):
-        j[hp], j[k], j[an], j[f] = (side * 0.08, -0.04, 0), (side * 0.08, -0.38, 0), (side * 0.08, -0.7, 0), (side * 0.08, -0.74, -0.08)
-    return j + np.array([0.0, 0.9, 2.5])
-
-
+    """(20, 3) Kinect v1 skeleton (``bodies.ADULT``); ``arm`` lifts both arms (radians from hanging), ``elbow`` bends the right."""
+    return arms_skeleton(arm, elbow)
 
 
 def capsule_cloud(sk: np.ndarray, n: int, seed: int = 0) -> np.ndarray:

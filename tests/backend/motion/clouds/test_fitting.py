@@ -13,36 +13,18 @@ from kinegraph.motion.clouds.fitting import (
     fit_errors,
     repair_motions,
 )
-from kgtest import BONES, capsule_cloud
-
-# capsule radius per bone (m): spine, neck/head, arms, legs
+from bodies import BONES, CHILD, arms_skeleton, capsule_motion
 
 
 def skeleton(phase: float, root=(0.0, 0.9, 2.5), scale=0.8) -> np.ndarray:
-    """(20, 3) Kinect v1 skeleton (a child, ``scale`` of an adult) raising both arms by ``phase`` in [0, 1]."""
-    x0, y0, z0 = root
-    j = np.zeros((20, 3))
-    j[0] = (0, 0, 0); j[1] = (0, 0.25, 0); j[2] = (0, 0.5, 0); j[3] = (0, 0.7, 0)
-    a = -1.2 + 2.2 * phase  # arm angle from horizontal
-    for side, (s, e, w, h) in ((-1, (4, 5, 6, 7)), (1, (8, 9, 10, 11))):
-        j[s] = (side * 0.18, 0.48, 0)
-        d = np.array([side * np.cos(a), np.sin(a), 0.0])
-        j[e] = j[s] + 0.28 * d; j[w] = j[e] + 0.25 * d; j[h] = j[w] + 0.08 * d
-    for side, (hp, k, an, f) in ((-1, (12, 13, 14, 15)), (1, (16, 17, 18, 19))):
-        j[hp] = (side * 0.1, -0.05, 0); j[k] = (side * 0.1, -0.48, 0)
-        j[an] = (side * 0.1, -0.88, 0); j[f] = (side * 0.1, -0.92, -0.1)
-    return (scale * j + np.array([x0, y0, z0])).astype(np.float32)
-
-
+    """(20, 3) Kinect v1 skeleton (``bodies.CHILD``, ``scale`` of its size) raising both arms by ``phase`` in [0, 1]:
+    from 1.2 rad below the horizontal to 1.0 rad above it."""
+    return arms_skeleton(np.pi / 2 - 1.2 + 2.2 * phase, build=CHILD, root=root, scale=scale).astype(np.float32)
 
 
 def body_motion(F=120, n=600, seed=0, root=(0.0, 0.9, 2.5), period=40, name="arms") -> Motion:
-    rng = np.random.default_rng(seed)
     phases = 0.5 - 0.5 * np.cos(2 * np.pi * np.arange(F) / period)
-    joints = np.stack([skeleton(p, root) for p in phases])
-    clouds = [capsule_cloud(sk, n, rng) for sk in joints]
-    offsets = np.concatenate([[0], np.cumsum([len(c) for c in clouds])]).astype(np.int64)
-    return Motion.from_joints(joints, 30, name=name, points=np.concatenate(clouds), point_offsets=offsets)
+    return capsule_motion(np.stack([skeleton(p, root) for p in phases]), n, seed, name=name)
 
 
 def corrupt(m: Motion, share=0.1, seed=1):
@@ -202,12 +184,9 @@ def test_relative_threshold_follows_the_pose_and_small_gains_do_not_replace():
 
 
 def test_short_glitches_are_bridged_by_interpolating_good_neighbours():
-    rng = np.random.default_rng(5)
     F = 90
     joints = np.stack([skeleton(p) for p in np.linspace(0.0, 1.0, F)])  # one slow lift: no pose repeats
-    clouds = [capsule_cloud(sk, 500, rng) for sk in joints]
-    off = np.concatenate([[0], np.cumsum([len(c) for c in clouds])]).astype(np.int64)
-    truth = Motion.from_joints(joints, 30, points=np.concatenate(clouds), point_offsets=off)
+    truth = capsule_motion(joints, 500, seed=5)
     bad_m, bad = corrupt(truth, 0.1, seed=2)
     base = RepairParams(distance="bone", threshold_mode="relative", relative_factor=1.1)
     out0, r0 = repair_motions([bad_m], base)
