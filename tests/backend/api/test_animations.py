@@ -69,16 +69,24 @@ def test_edit_a_loop_resplices_into_a_new_version_and_keeps_the_rest(built):
 def test_bad_edits_are_422_and_change_nothing(built):
     client, anim, _ = built
     before = client.get(f"/api/v1/animations/{anim['id']}/versions", headers=auth()).json()
-    for body in ({"loops": {"m9": {"start": 1, "end": 50}}}, {"loops": {"m1": {"start": 50, "end": 10}}},
-                 {"transitions": [{"from": "m1", "to": "m2", "from_frame": 99999, "to_frame": 3}]}, {},
-                 # refused by the core's own checks (edit_checks), not only by range: no job is queued
-                 {"loops": {"m1": {"start": 100, "end": 102}}}, {"loops": {"m1": {"start": 0, "end": 50}}},
-                 {"loops": {"m1": {"start": 10.5, "end": 50}}},
-                 {"transitions": [{"from": "m1", "to": "m1", "from_frame": 60, "to_frame": 61}]},  # a skip to the next frame
-                 {"transitions": [{"from": "m1", "to": "m2", "from_frame": 10, "to_frame": 0}]},
-                 {"transitions": [{"from": "m1", "to": "m2", "from_frame": 10}]}, {"transitions": [7]}):
-        r = client.post(f"/api/v1/animations/{anim['id']}/edits", json=body, headers=auth())
-        assert r.status_code == 422, (body, r.text)
+    # each refusal names what is wrong (the words its detail must hold)
+    for body, named in (
+            ({"loops": {"m9": {"start": 1, "end": 50}}}, ["unknown motion id 'm9'", "['m1', 'm2']"]),
+            ({"loops": {"m1": {"start": 50, "end": 10}}}, ["loop of m1", "start < end", "start=50, end=10"]),
+            ({"transitions": [{"from": "m1", "to": "m2", "from_frame": 99999, "to_frame": 3}]},
+             ["transition 0 (m1 -> m2)", "from_frame must be in 0..", "got 99999 and 3"]),
+            ({}, ["nothing to change"]),
+            # refused by the core's own checks (edit_checks), not only by range: no job is queued
+            ({"loops": {"m1": {"start": 100, "end": 102}}}, ["loop of m1", "too short for its splice"]),
+            ({"loops": {"m1": {"start": 0, "end": 50}}}, ["loop of m1", "1 <= start", "start=0"]),
+            ({"loops": {"m1": {"start": 10.5, "end": 50}}}, ['"loops", "m1", "start"', "valid integer"]),
+            ({"transitions": [{"from": "m1", "to": "m1", "from_frame": 60, "to_frame": 61}]},  # a skip to the next frame
+             ["transition 0", "next frame 61", "must jump"]),
+            ({"transitions": [{"from": "m1", "to": "m2", "from_frame": 10, "to_frame": 0}]},
+             ["transition 0 (m1 -> m2)", "to_frame in 1..", "got 10 and 0"]),
+            ({"transitions": [{"from": "m1", "to": "m2", "from_frame": 10}]}, ["transition 0 lacks ['to_frame']"]),
+            ({"transitions": [7]}, ['"transitions", 0', "valid dictionary"])):
+        refused(client.post(f"/api/v1/animations/{anim['id']}/edits", json=body, headers=auth()), 422, *named)
     assert client.get(f"/api/v1/animations/{anim['id']}/versions", headers=auth()).json() == before
     jobs = client.get(f"/api/v1/jobs?animation_id={anim['id']}", headers=auth()).json()
     assert [j["kind"] for j in (jobs["items"] if isinstance(jobs, dict) else jobs)] == ["build"]
@@ -97,11 +105,12 @@ def test_a_failing_edit_job_records_the_error_text(built):
 
 def test_bad_preset_or_override_is_422(client):
     mid = upload_motion(client, demo_motions()[0])["id"]
-    for body in ({"preset": "fastest"}, {"overrides": {"loops.no_such_knob": 1}}, {"overrides": {"window": "wide"}},
-                 {"motion_ids": ["nope"]}):
+    for body, named in (({"preset": "fastest"}, ["unknown preset 'fastest'", "'default'"]),
+                        ({"overrides": {"loops.no_such_knob": 1}}, ["unknown parameter 'loops.no_such_knob'"]),
+                        ({"overrides": {"window": "wide"}}, ["parameter window wants a whole number", "'wide'"]),
+                        ({"motion_ids": ["nope"]}, ["unknown motion id(s) ['nope']"])):
         r = client.post("/api/v1/animations", json={"name": "x", "motion_ids": [mid], **body}, headers=auth())
-        assert r.status_code == 422, (body, r.text)
-        assert r.json()["detail"]
+        refused(r, 422, *named)
 
 
 def test_cancel_a_queued_job_and_cancel_twice_is_409(client):

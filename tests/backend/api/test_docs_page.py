@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import re
 
+from factories import refused
+
 
 def test_docs_page_loads_its_assets_from_this_server(client):
     page = client.get("/docs")
@@ -13,7 +15,7 @@ def test_docs_page_loads_its_assets_from_this_server(client):
     for u in urls:
         r = client.get(u)
         assert r.status_code == 200 and len(r.content) > 500, u
-    assert client.get("/docs/assets/index.html").status_code == 404  # only the page's own files
+    refused(client.get("/docs/assets/index.html"), 404, "no docs asset 'index.html'")  # only the page's own files
     assert client.get("/openapi.json").json()["info"]["title"] == "kinegraph"
 
 

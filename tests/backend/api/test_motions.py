@@ -116,5 +116,4 @@ def test_list_offset_beyond_the_database_integers_is_422(client):
     ok = client.get("/api/v1/motions?offset=1000000000000", headers=auth())
     assert ok.status_code == 200 and ok.json()["items"] == []
     r = client.get(f"/api/v1/motions?offset={2**63}", headers=auth())
-    assert r.status_code == 422, r.text
-    assert "offset" in r.text
+    refused(r, 422, '"query", "offset"', "less than or equal to 1000000000000")

@@ -104,8 +104,8 @@ def test_a_captured_cloud_is_kept_and_bad_requests_change_nothing(body_client):
     now = c.get(f"/api/v1/motions/{up['id']}", headers=auth()).json()
     assert {k: now[k] for k in ("points", "sha256", "cloud", "body_job_id")} == \
            {k: before[k] for k in ("points", "sha256", "cloud", "body_job_id")}
-    assert c.post("/api/v1/motions?synthetic_body=perhaps", files={"file": ("t.npz", motion_npz(swing(40)), "x")},
-                  headers=auth()).status_code == 422
+    refused(c.post("/api/v1/motions?synthetic_body=perhaps", files={"file": ("t.npz", motion_npz(swing(40)), "x")},
+                   headers=auth()), 422, '"query", "synthetic_body"', "valid boolean")
     assert c.get("/api/v1/motions", headers=auth()).json()["total"] == 1
 
 
