@@ -1,8 +1,7 @@
 """Fixtures of the backend tests: an app on SQLite and on the machine's PostgreSQL, jobs run inline.
 
 Helpers shared by the backend tests (factories, the S3 server, small recordings, the synthetic body
-of the cloud tests) are in
-``tests/backend/support/`` (on the path by tests/pytest.ini)."""
+of the cloud tests) are in ``tests/backend/support/`` (on the path by tests/pytest.ini)."""
 
 from __future__ import annotations
 
