@@ -323,6 +323,10 @@ class TransitionParams:
     skips_per_motion: int = 0
     #: a skip jumps at least this far, seconds (shorter jumps save less than their blend shows)
     skip_min_gap_s: float = 0.5
+    #: skips may also jump over a held pose: from a frame p to the far end of the unbroken run of
+    #: frames after it whose DistMotion to p stays under ``max_cost_per_joint`` (a hold has no local
+    #: minimum away from the diagonal; docs/method.md "Skips"; paper: False)
+    skip_holds: bool = False
 
 
 @dataclass(frozen=True)
@@ -516,6 +520,7 @@ def _default() -> GraphParams:
             # one exit: a skip ahead to a matching pose nearer the exits (docs/method.md "Skips")
             skips_per_motion=4,
             skip_min_gap_s=0.5,
+            skip_holds=True,
         ),
         bridges=BridgeParams(enabled=True, blend_s=0.5, latency_median_s=1.0, latency_worst_s=4.0),
         splice=SpliceParams(n=2, kind="cubic"),

@@ -162,6 +162,18 @@ def test_kindergator_skips_shorten_the_waits_of_their_loops(person, graphs, p565
     print(f"\n{person}: {len(skips)} skips in {len({t.source for t in skips})} motions")
 
 
+def test_kindergator_skips_over_held_poses_shorten_the_waits(p565):
+    """p565 holds its touch-toes and leg-lift poses: skips over holds (transitions.skip_holds, on
+    by default) lower the worst and the median switch latency the playback model measures."""
+    with_ = build_graph(p565, preset("default")).quality
+    without = build_graph(p565, with_overrides(preset("default"), {"transitions.skip_holds": "false"})).quality
+    assert with_["latency_worst_s"] < without["latency_worst_s"]
+    assert with_["latency_median_s"] < without["latency_median_s"]
+    assert with_["reachability"] == without["reachability"] == 1.0
+    print(f"\np565 latency median / worst: {without['latency_median_s']:.2f} / {without['latency_worst_s']:.2f} s without "
+          f"holds, {with_['latency_median_s']:.2f} / {with_['latency_worst_s']:.2f} s with them")
+
+
 def test_kindergator_transitions_connect_the_exercises(graphs):
     plain, aligned = graphs
     for r in graphs:

@@ -31,7 +31,8 @@ def find_skips(
 ) -> list[Transition]:
     """The transitions with skips added: jumps within one motion, from where its idle playing
     passes (its loop, and on to its last exit) to a frame of the same motion whose pose matches
-    (DistMotion under ``transitions.max_cost_per_joint``, a separated local minimum, at least
+    (DistMotion under ``transitions.max_cost_per_joint``, a separated local minimum or, with
+    ``transitions.skip_holds``, the far end of a held pose (``Query.holds``), at least
     ``skip_min_gap_s`` away), so a tap need not wait for the rest of a loop or for repetitions the
     take holds after it before the exit (Kovar et al. 2002 pair the frames of one motion too).
 
@@ -69,8 +70,8 @@ def find_skips(
         if J == 0 or r1 < r0 or cols[1] < cols[0]:
             continue
         found, aligns = pair_search(joints[a], valid[a], candidate[a], joints[a], valid[a], candidate[a], rows, cols, params, mask, J,
-                                    [Query(n, tp.max_cost_per_joint, rows, cols)])[0]
-        found = sorted(c for c in found if abs(Transition(a, a, c[1], c[2], c[0]).to_frame - c[1]) >= gap)  # (cost, p, q)
+                                    [Query(n, tp.max_cost_per_joint, rows, cols, holds=tp.skip_holds)])[0]
+        found = sorted(set(c for c in found if abs(Transition(a, a, c[1], c[2], c[0]).to_frame - c[1]) >= gap))  # (cost, p, q)
         if not found:
             continue
         taps = model.taps(a)

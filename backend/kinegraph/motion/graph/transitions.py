@@ -269,6 +269,12 @@ class Query:
         Inclusive ranges of from_frame p and of q = to_frame - 1 (inside the searched ones).
     min_cost_per_joint : float
         Keep only candidates above this (bridges: above the threshold).
+    holds : bool
+        Skips within one motion (A is B): also keep, per source frame p, the far end of the hold
+        that starts at p: the last q of the unbroken run p + 1, p + 2, ... whose DistMotion to p
+        is at most ``max_cost_per_joint`` (the pose held from p to q). Inside a held pose
+        DistMotion grows smoothly away from the diagonal and has no local minimum there, so
+        without these a skip could not jump over a hold.
     """
 
     n: int
@@ -276,6 +282,7 @@ class Query:
     rows: tuple[int, int]
     cols: tuple[int, int]
     min_cost_per_joint: float = -math.inf
+    holds: bool = False
 
 
 def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_used, queries: list[Query]
@@ -337,12 +344,33 @@ def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_u
                     pairs = [(ii_, jj[ii_]) for ii_ in ii]
                 else:
                     pairs = list(zip(*np.nonzero(ok)))
+                if qu.holds:
+                    pairs = pairs + _hold_ends(D, ri, ci, max_cost, rsel, csel)
                 cands, aligns = out[k]
                 for i, j in pairs:
                     p, q = g0 + int(i), h0 + int(j)
                     cands.append((float(D[i, j]), p, q))
                     if params.align.enabled and (p, q) not in aligns:
                         aligns[(p, q)] = pair_alignment(A, va, B, vb, N, mask, p, q, up_axis=params.align.up_axis)[1]
+    return out
+
+
+def _hold_ends(D: np.ndarray, ri: np.ndarray, ci: np.ndarray, max_cost: float, rsel: np.ndarray, csel: np.ndarray) -> list[tuple[int, int]]:
+    """Block indices (i, j) of the far ends of holds (``Query.holds``): for each selected row
+    p = ri[i], the last selected column q = ci[j] of the run q = p + 1, p + 2, ... inside the
+    block along which DistMotion(p, q) stays at most max_cost (a run cut by the block's edge ends
+    there)."""
+    out = []
+    under = D <= max_cost
+    for i in np.flatnonzero(rsel):
+        j0 = int(ri[i]) + 1 - int(ci[0])
+        if j0 < 0 or j0 >= len(ci) or not under[i, j0]:
+            continue
+        broken = np.flatnonzero(~under[i, j0:])
+        j1 = j0 + (int(broken[0]) if len(broken) else len(ci) - j0)  # first column past the run
+        ok = np.flatnonzero(csel[j0:j1])
+        if len(ok):
+            out.append((int(i), j0 + int(ok[-1])))
     return out
 
 

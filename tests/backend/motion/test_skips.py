@@ -1,0 +1,64 @@
+"""Skips over held poses (``transitions.skip_holds``, docs/method.md "Skips"): inside a hold
+DistMotion grows smoothly away from the diagonal, so no local minimum lets a skip jump over it;
+the hold's far end does."""
+
+import numpy as np
+
+from kinegraph.motion.graph.distance import dist_motion_reference
+from kinegraph.motion.graph.transitions import Query, pair_search
+from kinegraph.motion.params import preset, with_overrides
+
+
+def _held_pose(seed=3):
+    """20 joints: a rest pose (frames 0-29), a move to another pose (30-59), that pose held with a
+    slow sway of 1 mm a frame (60-119), a move back (120-149) and rest (150-179)."""
+    rng = np.random.default_rng(seed)
+    rest = rng.normal(0.0, 0.3, (20, 3))
+    held = rest + rng.normal(0.0, 0.25, (20, 3))
+    X = np.empty((180, 20, 3))
+    X[:30] = rest
+    for f in range(30, 60):
+        X[f] = rest + (held - rest) * (f - 29) / 30
+    sway = np.zeros(3)
+    for f in range(60, 120):
+        sway[0] += 0.001
+        X[f] = held + sway
+    for f in range(120, 150):
+        X[f] = X[119] + (rest - X[119]) * (f - 119) / 30
+    X[150:] = rest
+    return X.astype(np.float32)
+
+
+def _search(X, holds, align="false"):
+    P = with_overrides(preset("default"), {"align.enabled": align})
+    v = np.ones(len(X), bool)
+    mask = np.ones(X.shape[1], bool)
+    rows, cols = (60, 100), (60, 170)
+    qu = Query(P.splice.n, P.transitions.max_cost_per_joint, rows, cols, holds=holds)
+    (found, _), = pair_search(X, v, v, X, v, v, rows, cols, P, mask, X.shape[1], [qu])
+    return P, found
+
+
+def test_a_held_pose_has_no_local_minimum_to_skip_over_it():
+    _, found = _search(_held_pose(), holds=False)
+    assert not [(p, q) for _, p, q in found if q - p >= 15 and p < 110]
+
+
+def test_the_far_end_of_each_hold_is_a_candidate_and_matches_the_reference():
+    X = _held_pose()
+    P, found = _search(X, holds=True)
+    D = dist_motion_reference(X, None, X, None, P.window) / X.shape[1]
+    ends = {p: q for _, p, q in found if q - p >= 15}
+    assert set(range(60, 101)) <= set(ends), "every frame of the hold has a far end"
+    for p in (60, 75, 90, 100):
+        run = p + 1
+        while run + 1 <= 170 and D[p, run + 1] <= P.transitions.max_cost_per_joint:
+            run += 1
+        assert ends[p] == run, (p, ends[p], run)
+        assert D[p, run] <= P.transitions.max_cost_per_joint < D[p, run + 1]
+        assert run < 125, "the hold ends where the body starts to move back"
+    # with floor alignment (the default) the same holds are found
+    _, found_aligned = _search(X, holds=True, align="true")
+    ends_aligned = {p: q for _, p, q in found_aligned if q - p >= 15}
+    assert set(range(60, 101)) <= set(ends_aligned)
+    assert all(abs(ends_aligned[p] - ends[p]) <= 3 for p in range(60, 101))
