@@ -166,7 +166,8 @@ test( 'p577: every button is enabled, and each tap arrives after exactly the ann
 			assert.equal( req.framesPlayed, at.rec.at, 'the viewer counts exactly the player\'s steps' );
 			assert.equal( req.route[ 0 ], ids[ at.rec.heading ] );
 			assert.equal( req.route[ req.route.length - 1 ], pick );
-			assert.equal( req.route.length, req.transitions.length + 1 );
+			// the route names the motions passed: a skip on the way (a jump within one motion) adds none
+			assert.equal( req.route.length, req.transitions.filter( ( k ) => ! md.isSkip( k ) ).length + 1 );
 			assert.deepEqual( req.transitions, at.rec.transitions );
 			assert.equal( req.frameWaitSeconds, req.frameWaitFrames / fps );
 
