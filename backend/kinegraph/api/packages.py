@@ -21,7 +21,7 @@ from kinegraph.api.blob_files import redirect
 from kinegraph.api.deps import ApiError
 from kinegraph.blobs import BlobStorage
 from kinegraph.db.models import GraphVersion
-from kinegraph.services.store import package_key, read_graph_json
+from kinegraph.services.store import graph_key, package_key, read_graph_json
 
 _NAME = re.compile(r"^[A-Za-z0-9_.-]{1,100}$")
 #: a share may be moved to a newer version under the same URL, so caches revalidate (ETag -> 304)
@@ -144,5 +144,5 @@ def package_file(request: Request, blobs: BlobStorage, version: GraphVersion, na
 
 def graph_file(request: Request, blobs: BlobStorage, version: GraphVersion, cache: str) -> Response:
     """The graph.json of a version."""
-    data = _BODIES.get(blobs, f"{version.blob_prefix}/graph.json") if blobs.kind != "folder" else read_graph_json(blobs, version)
+    data = _BODIES.get(blobs, graph_key(version)) if blobs.kind != "folder" else read_graph_json(blobs, version)
     return file_response(request, data, _etag(version, "graph.json", data), "application/json", cache)

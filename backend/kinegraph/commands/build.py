@@ -13,7 +13,7 @@ HELP = "build the motion graph of recordings into DIR/graph.json (+ spliced fram
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", nargs="+", metavar="FILE", help="recordings (Kinder-Gator, MSRC-12, MSR Action3D, UTKinect, BVH, kinegraph .npz)")
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for graph.json, splices.npz and skeletons.npz")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for graph.json and graph.npz (its arrays)")
     p.add_argument("--preset", default="default", choices=sorted(PRESETS), help="'paper' = the paper taken literally; 'default' = with the fixes (default)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="override a parameter, e.g. loops.min_period_fraction=0.9 (repeatable)")
     p.add_argument("--read", action="append", default=[], metavar="NAME=VALUE",

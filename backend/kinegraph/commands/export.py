@@ -72,10 +72,11 @@ def video_options(args: argparse.Namespace) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     from kinegraph.export import export_result
-    from kinegraph.motion.pipeline import GraphResult
+    from kinegraph.motion.io.result_store import GRAPH_FILE
+    from kinegraph.motion.result import GraphResult
 
     d = Path(args.graph_dir)
-    if not (d / "graph.json").is_file():
+    if not (d / GRAPH_FILE).is_file():
         raise CLIError(f"{d}: no graph.json here; give a folder written by `kinegraph build --out`")
     result = GraphResult.load(d)
     if args.recordings:

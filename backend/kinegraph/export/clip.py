@@ -222,22 +222,7 @@ def frame_cloud(result, clip: Clip, r: int) -> tuple[np.ndarray, np.ndarray | No
 
 def with_captured_clouds(result, stored) -> tuple[object, list[str]]:
     """The result with the captured clouds of the motions it was built from put back (a saved
-    graph holds only the deformed clouds of spliced frames), and why any were not.
-
-    A cloud is put back only where the stored motion has exactly the prepared motion's frames and
-    frame rate (nothing was resampled), so frame numbers agree.
+    graph holds only the deformed clouds of spliced frames), and why any were not
+    (``GraphResult.with_captured_clouds``: frame by frame, also where the build resampled).
     """
-    import dataclasses
-
-    motions, notes = list(result.motions), []
-    if len(stored) != len(motions):
-        raise ValueError(f"{len(stored)} stored motions for a graph of {len(motions)}; give the motions of the build, in order")
-    for i, (m, orig) in enumerate(zip(motions, stored)):
-        if orig is None or orig.points is None:
-            continue
-        if orig.n_frames != m.n_frames or abs(orig.fps - m.fps) > 1e-6:
-            notes.append(f"{orig.name}: {orig.n_frames} frames at {orig.fps:g} fps, but motion {result.ids[i]} of the graph has "
-                         f"{m.n_frames} at {m.fps:g} (resampled at build): its captured clouds cannot be matched frame by frame")
-            continue
-        motions[i] = m.replace(points=orig.points, point_offsets=orig.point_offsets, colors=orig.colors)
-    return dataclasses.replace(result, motions=tuple(motions)), notes
+    return result.with_captured_clouds(stored)

@@ -15,7 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow
-from kinegraph.services.store import load_motion
+from kinegraph.services.store import load_motion, load_result
 from kinegraph.jobs.context import mark_succeeded, own_job_row
 from kinegraph.jobs.status import JobCancelled, JobFailed
 
@@ -30,7 +30,6 @@ def export_animation(run: Any, job_id: str) -> str:
     from kinegraph.export import export_result
     from kinegraph.export.clip import with_captured_clouds
     from kinegraph.motion.cancel import Cancelled
-    from kinegraph.motion.pipeline import GraphResult
 
     ctx = run.ctx
     with ctx.session_factory() as s:
@@ -48,8 +47,7 @@ def export_animation(run: Any, job_id: str) -> str:
     if not isinstance(fmt, str) or not isinstance(filename, str) or "/" in filename or filename.startswith("."):
         raise JobFailed("an export job needs format and a plain filename in its payload")
     run.progress("loading", 0.0)
-    with ctx.blobs.local_copy(f"{version.blob_prefix}/result") as d:  # a download for a bucket
-        result = GraphResult.load(d)
+    result = load_result(ctx.blobs, version)
     # captured clouds only for the formats that show them (paper-4's are 860 MB in memory)
     wants_clouds = fmt == "ply" or (fmt in ("mp4", "gif", "webp") and (payload.get("options") or {}).get("draw") != "body")
     if wants_clouds and len(rows) == len(result.motions) and all(r is not None for r in rows):

@@ -9,7 +9,6 @@ that is referenced.
 
 from __future__ import annotations
 
-import json
 import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -20,7 +19,7 @@ from sqlalchemy import func, select
 from sqlalchemy.exc import OperationalError
 
 from kinegraph.db.models import Animation, GraphVersion, Job, MotionRow, new_id
-from kinegraph.services.store import load_motion, write_version
+from kinegraph.services.store import load_motion, load_result, write_version
 from kinegraph.jobs.context import JobContext, JobHandle, claim, mark_succeeded, own_job_row
 from kinegraph.jobs.rows import end_job
 from kinegraph.jobs.status import JobCancelled, JobFailed, JobStatus, LeaseLost, RetryJob
@@ -71,8 +70,7 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
     """Write ``result`` as a new version and make it current in one transaction."""
     ctx = run.ctx
     vid = new_id()
-    graph = result.to_json()
-    graph_bytes = json.dumps(graph, allow_nan=False, separators=(",", ":")).encode()
+    graph = result.to_json()  # the stored graph.json's figures, copied to the row for listing
     run.progress("saving", LOAD + CORE)
     package_error = package_reason = None
     try:
@@ -92,7 +90,7 @@ def _save_version(run: JobRun, job: Job, anim: Animation, result: Any, names: li
             package_error = f"the viewer package could not be encoded: {package_reason}"
             return None
 
-    prefix = write_version(ctx.blobs, vid, graph_bytes, result, package=package, saved=run.handle.check)
+    prefix = write_version(ctx.blobs, vid, result, package=package, saved=run.handle.check)
     has_package = encode_package is not None and package_error is None
     run.handle.check()
     with ctx.session_factory() as s:
@@ -148,20 +146,12 @@ def build_animation(run: JobRun, job_id: str) -> str:
 
 
 def _with_clouds(result: Any, stored: list[Any]) -> Any:
-    """Give a loaded result (skeletons only) back the clouds of its stored motions.
-
-    A cloud is re-attached only where the stored motion has exactly the prepared motion's frames
-    and frame rate (no resampling happened), so frame numbers agree.
-    """
-    import dataclasses
-
-    motions = list(result.motions)
-    if len(stored) != len(motions):
+    """Give a loaded result (skeletons, deformed clouds of its splices) back the captured clouds of
+    its stored motions, frame by frame also where the build resampled them
+    (``GraphResult.with_captured_clouds``), so changed splices can be deformed anew."""
+    if len(stored) != len(result.motions):
         return result
-    for i, (m, orig) in enumerate(zip(motions, stored)):
-        if orig.points is not None and orig.n_frames == m.n_frames and abs(orig.fps - m.fps) < 1e-6:
-            motions[i] = m.replace(points=orig.points, point_offsets=orig.point_offsets, colors=orig.colors)
-    return dataclasses.replace(result, motions=tuple(motions))
+    return result.with_captured_clouds(stored)[0]
 
 
 def _with_names(result: Any, names: list[str]) -> Any:
@@ -175,7 +165,7 @@ def _with_names(result: Any, names: list[str]) -> Any:
 
 def resplice_animation(run: JobRun, job_id: str) -> str:
     """Apply hand edits (loops, transitions) to a version and re-splice only what changed."""
-    from kinegraph.motion.pipeline import GraphResult, apply_edits
+    from kinegraph.motion.edits import apply_edits
 
     job, anim, rows = _load_inputs(run, job_id)
     base_id = job.payload.get("base_version_id")
@@ -185,8 +175,7 @@ def resplice_animation(run: JobRun, job_id: str) -> str:
             raise JobFailed.coded("job.version_gone")
         s.expunge(base)
     run.progress("loading", 0.0)
-    with run.ctx.blobs.local_copy(f"{base.blob_prefix}/result") as d:  # a download for a bucket
-        stored = GraphResult.load(d)
+    stored = load_result(run.ctx.blobs, base)
     result = _with_clouds(stored, [load_motion(run.ctx.blobs, r) for r in rows])
     result = _with_names(result, [r.name for r in rows])
     edits = {k: job.payload[k] for k in ("loops", "transitions") if job.payload.get(k) is not None}

@@ -10,7 +10,6 @@ display: each cell holds the least DistMotion of the frame pairs it covers, so a
 
 from __future__ import annotations
 
-import io
 import json
 import math
 from typing import Any
@@ -20,7 +19,7 @@ import numpy as np
 from kinegraph.blobs import BlobStorage
 from kinegraph.db.models import GraphVersion
 from kinegraph.services.errors import ServiceError
-from kinegraph.services.store import read_graph_json
+from kinegraph.services.store import read_graph_json, read_skeletons
 
 #: aligned DistMotion of every frame pair up to this many pairs (each pair fits its own alignment:
 #: about 1 s here at the most); beyond, the map samples at most ALIGNED_SAMPLES frames per axis
@@ -54,13 +53,9 @@ def distance_map(blobs: BlobStorage, version: GraphVersion, a: str, b: str, size
             raise ServiceError(422, code="heatmap.unknown_motion", params={"name": name, "id": mid, "ids": ids})
     ia, ib = ids.index(a), ids.index(b)
     try:
-        stored = blobs.get(f"{version.blob_prefix}/result/skeletons.npz")
+        ((A, va), (B, vb)), masks = read_skeletons(blobs, version, graph, [ia, ib])
     except KeyError:
         raise ServiceError(404, code="heatmap.no_skeletons") from None
-    with np.load(io.BytesIO(stored), allow_pickle=False) as z:
-        A, va = z[f"joints_{ia}"], z[f"valid_{ia}"].astype(bool)
-        B, vb = z[f"joints_{ib}"], z[f"valid_{ib}"].astype(bool)
-        masks = z["joint_masks"].astype(bool)
     params = graph.get("params", {})
     N = int(params.get("window", 5))
     align = params.get("align", {})

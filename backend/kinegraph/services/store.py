@@ -2,7 +2,11 @@
 
 A motion's arrays are one native ``.npz`` blob (``kinegraph.motion.io.save_npz``); its row
 holds the summary the API lists. A graph version's files live under ``versions/<id>/``:
-``graph.json``, ``result/`` (``GraphResult.save``) and ``package/`` (the viewer package).
+``result/`` (``GraphResult.save``: graph.json and its arrays, laid out by
+``kinegraph.motion.io.result_store``, which alone knows the files) and ``package/`` (the viewer
+package). The version row copies graph.json's ``quality`` and ``health`` for listing; the stored
+graph.json is the one source of them. Versions written before issue 11 also hold a copy of
+graph.json at ``versions/<id>/graph.json``, which nothing reads any more.
 """
 
 from __future__ import annotations
@@ -17,6 +21,9 @@ from sqlalchemy.orm import Session
 from kinegraph.blobs import BlobStorage
 from kinegraph.db.models import GraphVersion, MotionRow, new_id
 from kinegraph.motion.types import Motion
+
+#: a version's stored result, inside its folder
+RESULT_DIR = "result"
 
 _ARRAYS = ("timestamps_us", "joints", "joint_conf", "valid", "points", "point_offsets", "colors")
 
@@ -187,11 +194,12 @@ def version_prefix(version_id: str) -> str:
     return f"versions/{version_id}"
 
 
-def write_version(blobs: BlobStorage, version_id: str, graph_json: bytes, result: Any,
+def write_version(blobs: BlobStorage, version_id: str, result: Any,
                   package: Callable[[], dict[str, bytes] | None] | None = None,
                   saved: Callable[[], None] | None = None) -> str:
     """Write the files of graph version ``version_id`` in place at once (``BlobStorage.atomic_dir``):
-    ``graph.json``, ``result/`` (``result.save``) and, when ``package`` returns files, ``package/``.
+    ``result/`` (``result.save``, graph.json without spaces) and, when ``package`` returns files,
+    ``package/``.
 
     ``saved`` runs once the result is written, before ``package`` (a job checks for a cancel and
     reports progress there); either may raise, and then nothing of the version is left. Returns the
@@ -199,8 +207,7 @@ def write_version(blobs: BlobStorage, version_id: str, graph_json: bytes, result
     """
     prefix = version_prefix(version_id)
     with blobs.atomic_dir(prefix) as d:
-        (d / "graph.json").write_bytes(graph_json)
-        result.save(d / "result")
+        result.save(d / RESULT_DIR, compact=True)
         if saved is not None:
             saved()
         files = package() if package is not None else None
@@ -213,8 +220,38 @@ def write_version(blobs: BlobStorage, version_id: str, graph_json: bytes, result
     return prefix
 
 
+def result_prefix(version: GraphVersion) -> str:
+    """The blob folder of a version's stored result (``GraphResult.load`` reads it)."""
+    return f"{version.blob_prefix}/{RESULT_DIR}"
+
+
+def graph_key(version: GraphVersion) -> str:
+    """The blob key of a version's graph.json."""
+    from kinegraph.motion.io.result_store import GRAPH_FILE
+
+    return f"{result_prefix(version)}/{GRAPH_FILE}"
+
+
 def read_graph_json(blobs: BlobStorage, version: GraphVersion) -> bytes:
-    return blobs.get(f"{version.blob_prefix}/graph.json")
+    return blobs.get(graph_key(version))
+
+
+def load_result(blobs: BlobStorage, version: GraphVersion) -> Any:
+    """The ``GraphResult`` of a version (skeletons, splices, deformed clouds, repair report; the
+    captured clouds are the motions': ``GraphResult.with_captured_clouds``)."""
+    from kinegraph.motion.result import GraphResult
+
+    with blobs.local_copy(result_prefix(version)) as d:  # a download for a bucket
+        return GraphResult.load(d)
+
+
+def read_skeletons(blobs: BlobStorage, version: GraphVersion, graph: dict[str, Any], motions: list[int]) -> Any:
+    """Prepared skeletons ``[(joints, valid)]`` of some motions of a version and its joint masks,
+    read from the stored result without the rest (``io.result_store.read_skeletons``);
+    ``KeyError`` when the version kept none."""
+    from kinegraph.motion.io.result_store import read_skeletons as read
+
+    return read(graph, lambda name: blobs.open(f"{result_prefix(version)}/{name}"), motions)
 
 
 def package_key(version: GraphVersion, name: str) -> str:

@@ -24,7 +24,7 @@ def test_build_writes_graph_and_prints_summary(tmp_path, capsys):
     g = json.loads((out / "graph.json").read_text())
     assert g["format"] == "kinegraph.graph/2" and len(g["motions"]) == 2
     assert g["params"]["transitions"]["max_per_pair"] == 2
-    assert (out / "splices.npz").exists()
+    assert {p.name for p in out.iterdir()} == {"graph.json", "graph.npz"}  # the document and its one arrays file
     text = capsys.readouterr().out
     assert "loop" in text and "seam jerk" in text and "reachability" in text and "m1" in text
 

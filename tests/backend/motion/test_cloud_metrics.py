@@ -142,8 +142,8 @@ def test_build_graph_repairs_deforms_and_saves_clouds_and_skips_motions_without_
     assert g["quality"]["clouds"]["shape_gap_before"]["count"] == len(g["clouds"]["splices"])
     with np.load(tmp_path / g["clouds"]["file"]) as z:
         k = g["clouds"]["splices"][0]
-        assert np.array_equal(z[f"points_{k}"], r.spliced_clouds[k].points)
-        assert len(z[f"offsets_{k}"]) == 2 * r.params.splice.n + 1
+        assert np.array_equal(z[f"cloud_points_{k}"], r.spliced_clouds[k].points)
+        assert len(z[f"cloud_offsets_{k}"]) == 2 * r.params.splice.n + 1
     # read back: the deformed clouds come with the graph; edits keep unchanged splices' clouds
     from dataclasses import replace
 
@@ -153,6 +153,27 @@ def test_build_graph_repairs_deforms_and_saves_clouds_and_skips_motions_without_
     assert len(back.spliced_clouds) == len(sps)
     for a, b in zip(r.spliced_clouds, back.spliced_clouds):
         assert (a is None) == (b is None) and (a is None or np.array_equal(a.points, b.points))
+        # the deformation reports come back too (the cloud figures of an edit are over all splices)
+        assert a is None or [x.to_json() if x else None for x in a.reports] == [x.to_json() if x else None for x in b.reports]
+    # so does the repair report, per frame
+    assert back.repair.to_json() == r.repair.to_json()
+    for a, b in zip(r.repair.motions, back.repair.motions):
+        assert (a is None) == (b is None)
+        if a is not None:
+            for name in ("fit_before", "fit_after", "replaced", "excluded", "exemplar", "threshold", "interpolated"):
+                np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    # a folder of the earlier layout (spliced_clouds.npz beside splices.npz and skeletons.npz) loads its clouds
+    from old_layout import save_old_layout
+
+    save_old_layout(r, tmp_path / "old")
+    old = GraphResult.load(tmp_path / "old")
+    # all but the repair report, of which the old layout kept only graph.json's summary (no per-frame figures)
+    assert old.repair is None and old.to_json()["clouds"]["repair"] is None
+    assert {k: v for k, v in old.to_json().items() if k != "clouds"} == {k: v for k, v in r.to_json().items() if k != "clouds"}
+    assert old.to_json()["clouds"]["splices"] == r.to_json()["clouds"]["splices"]
+    for a, b in zip(r.spliced_clouds, old.spliced_clouds):
+        assert (a is None) == (b is None) and (a is None or (np.array_equal(a.points, b.points) and np.array_equal(a.colors, b.colors)
+                                                              if a.colors is not None else np.array_equal(a.points, b.points)))
     with_clouds = replace(back, motions=tuple(m.replace(points=o.points, point_offsets=o.point_offsets, colors=o.colors)
                                               for m, o in zip(back.motions, r.motions)))
     lp = r.loops[0]

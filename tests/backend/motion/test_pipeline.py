@@ -14,6 +14,7 @@ from kinegraph.motion.pipeline import GraphResult, apply_edits, build_graph
 from kinegraph.motion.graph.transitions import find_transitions
 from kinegraph.motion.types import Motion
 from kinegraph.motion.synth.synthetic import demo_motions
+from old_layout import save_old_layout
 
 
 def _dm(A, B, p, q, N, aligned=False):
@@ -95,7 +96,7 @@ def test_a_graph_json_of_format_1_is_read_and_played_by_the_2_rules(result, tmp_
         "align.enabled": "false", "transitions.leave_after_loop_s": "0", "transitions.land_before_loop_s": "0",
         "bridges.enabled": "false"}))
     d = tmp_path / "v1"
-    plain.save(d)
+    save_old_layout(plain, d)  # /1 results were stored in the earlier layout (splices.npz, skeletons.npz)
     g = json.loads((d / "graph.json").read_text())
     g["format"] = "kinegraph.graph/1"
     g.pop("start")
@@ -190,9 +191,21 @@ def test_bad_input_is_refused(motions):
 
 def test_save_and_load_round_trip(result, tmp_path):
     result.save(tmp_path / "g")
-    assert {p.name for p in (tmp_path / "g").iterdir()} == {"graph.json", "splices.npz", "skeletons.npz"}
+    assert {p.name for p in (tmp_path / "g").iterdir()} == {"graph.json", "graph.npz"}  # one arrays file
+    g = json.loads((tmp_path / "g" / "graph.json").read_text())
+    assert g["splices"]["file"] == "graph.npz"
     back = GraphResult.load(tmp_path / "g")
     assert back.to_json() == result.to_json()
+    # a folder of the earlier layout (graph.json, splices.npz, skeletons.npz) reads to the same graph
+    save_old_layout(result, tmp_path / "old")
+    old = GraphResult.load(tmp_path / "old")
+    assert old.to_json() == result.to_json()
+    for a, b in zip(old.splices(), result.splices()):
+        np.testing.assert_array_equal(a.joints, b.joints)
+        np.testing.assert_array_equal(a.replaced, b.replaced)
+    for a, b in zip(old.motions, result.motions):
+        np.testing.assert_array_equal(a.joints, b.joints)
+        np.testing.assert_array_equal(a.timestamps_us, b.timestamps_us)
     for a, b in zip(back.splices(), result.splices()):
         assert a.n == b.n
         np.testing.assert_allclose(a.joints, b.joints)

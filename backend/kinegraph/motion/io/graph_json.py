@@ -1,8 +1,9 @@
-"""The graph.json contract (DESIGN.md section 3; docs/graph-json.md): checking a document.
+"""The graph.json contract (DESIGN.md section 3; docs/graph-json.md): writing and checking a document.
 
-``check_graph_json(doc)`` raises ``ValueError`` naming the first field that breaks the contract,
-so scripts, the server and the viewer-package encoder can trust what they read. Fields may be
-added to the format, never renamed.
+``graph_document(result, arrays_file)`` is graph.json of a built graph (``GraphResult.to_json``;
+the stored result's files are ``result_store``'s). ``check_graph_json(doc)`` raises ``ValueError``
+naming the first field that breaks the contract, so scripts, the server and the viewer-package
+encoder can trust what they read. Fields may be added to the format, never renamed.
 """
 
 from __future__ import annotations
@@ -12,7 +13,12 @@ import math
 import os
 from typing import Any
 
-__all__ = ["FORMAT", "FORMATS", "check_graph_json", "read_graph_json"]
+import numpy as np
+
+from kinegraph.motion.joints import KINECT_V1_NAMES
+from kinegraph.motion.params import params_to_dict
+
+__all__ = ["FORMAT", "FORMATS", "check_graph_json", "graph_document", "read_graph_json"]
 
 FORMAT = "kinegraph.graph/2"
 #: formats read (a /1 document plays by the /2 rules, docs/graph-json.md "Reading /1")
@@ -100,3 +106,124 @@ def read_graph_json(path: str | os.PathLike) -> dict:
         doc = json.load(fh)
     check_graph_json(doc)
     return doc
+
+
+# ---------------------------------------------------------------------------- writing
+def graph_document(result: Any, arrays_file: str) -> dict:
+    """graph.json of ``result`` (a ``kinegraph.motion.result.GraphResult``) as a dict, format
+    "kinegraph.graph/2"; ``arrays_file`` is the name of the file holding its arrays (the splices'
+    rows and the deformed clouds), written beside it."""
+    ids = list(result.ids)
+    params = result.params
+    splice_items: list[dict] = []
+    motions = []
+    model = result.playback_model()
+    for i, m in enumerate(result.motions):
+        lp = result.loops[i]
+        entry: dict[str, Any] = {
+            "id": ids[i],
+            "name": m.name,
+            "frames": m.n_frames,
+            "source": m.source,
+            "joints": [KINECT_V1_NAMES[k] for k in np.flatnonzero(result.joint_masks[i])],
+            "loop": None,
+        }
+        if lp is not None:
+            sp = result.loop_splices[i]
+            al = getattr(lp, "alignment", None)
+            entry["loop"] = {
+                "start": lp.start,
+                "end": lp.end,
+                "cost": _r(lp.cost),
+                "length": lp.length,
+                "n": params.splice.n,
+                "alignment": al.to_json() if al is not None else None,
+                "splice": len(splice_items) if sp is not None else None,
+                "quality": _clean(result.loop_quality[i]),
+            }
+            if sp is not None:
+                splice_items.append(_splice_item(ids, sp, "loop", i))
+        entry["range"] = [model.lo[i], model.hi[i]]
+        if result.analysis:
+            entry["analysis"] = _clean(result.analysis[i])
+        motions.append(entry)
+    transitions = []
+    for k, t in enumerate(result.transitions):
+        sp = result.transition_splices[k]
+        J = int(np.count_nonzero(result.joint_masks[t.source] & result.joint_masks[t.target])) or 1
+        transitions.append({
+            "from": ids[t.source],
+            "to": ids[t.target],
+            "from_frame": t.from_frame,
+            "to_frame": t.to_frame,
+            "cost": _r(t.cost),
+            "cost_per_joint": _r(_r(t.cost) / J),  # of the stored cost: the same after a round trip
+            "n": t.half_width(params.splice.n),
+            "synthesized": bool(t.synthesized),
+            "bridge": (t.purpose or None) if t.synthesized else None,
+            "skip": t.skip,
+            "leaves": _where(t.from_frame, result.loops[t.source]),
+            "lands": _where(t.to_frame, result.loops[t.target]),
+            "alignment": t.alignment.to_json() if t.alignment is not None else None,
+            "splice": len(splice_items),
+            "quality": _clean(result.transition_quality[k]),
+        })
+        splice_items.append(_splice_item(ids, sp, "transition", k))
+    return {
+        "format": FORMAT,
+        "fps": params.fps,
+        "start": {"motion": ids[model.start[0]], "frame": model.start[1]},
+        "motions": motions,
+        "transitions": transitions,
+        "splices": {"file": arrays_file, "n": params.splice.n, "items": splice_items},
+        "quality": _clean(result.quality),
+        "health": result.health.to_json(ids),
+        "params": params_to_dict(params),
+        **_clouds_json(result, arrays_file),
+    }
+
+
+def _clouds_json(result: Any, arrays_file: str) -> dict:
+    """graph.json "clouds": the file of the deformed clouds, which splices have them, repair figures."""
+    with_clouds = [k for k, c in enumerate(result.spliced_clouds) if c is not None]
+    if result.repair is None and not with_clouds:
+        return {}
+    return {"clouds": {"file": arrays_file if with_clouds else None, "splices": with_clouds,
+                       "repair": _clean(result.repair.to_json()) if result.repair is not None else None}}
+
+
+def _splice_item(ids: list[str], sp: Any, edge: str, index: int) -> dict:
+    return {
+        "edge": edge,
+        "index": index,
+        "from_frame": sp.from_frame,
+        "to_frame": sp.to_frame,
+        "n": int(sp.n),
+        "replaces": [[ids[int(m)], int(f)] for m, f in sp.replaced],
+    }
+
+
+def _where(frame: int, lp: Any) -> str:
+    """Where an edge leaves or lands: "loop", "before-loop", "after-loop", or "motion" (no loop)."""
+    if lp is None:
+        return "motion"
+    if frame < lp.start:
+        return "before-loop"
+    return "after-loop" if frame > lp.end else "loop"
+
+
+def _r(x: float, nd: int = 6) -> float | None:
+    return None if x is None or not math.isfinite(x) else round(float(x), nd)
+
+
+def _clean(v: Any) -> Any:
+    """JSON-safe copy: NaN/inf -> None, numpy scalars -> Python, tuples -> lists."""
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return _r(float(v))
+    return v

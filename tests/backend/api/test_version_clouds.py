@@ -1,0 +1,54 @@
+"""A stored version carries its clouds: an edited version of a graph whose motions were resampled
+(captured at 60 fps, the graph at 30) keeps the deformed clouds of its unchanged splices, deforms the
+changed ones and keeps the repair figures (issue 11: the edit job re-attached captured clouds only
+where nothing was resampled, so such a version lost every cloud). Its cloud figures are those of
+the same edit made in memory on the built graph."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from factories import auth, swing, upload_motion
+
+
+def _at_60_fps(m):
+    return m.replace(fps=60.0, timestamps_us=np.round(np.arange(m.n_frames) * 1e6 / 60.0).astype(np.int64))
+
+
+def test_an_edited_version_of_resampled_motions_keeps_its_clouds(sqlite_client):
+    client = sqlite_client
+    takes = [_at_60_fps(swing(300, period=80.0, seed=i, cloud=True, name=f"take {i}")) for i in range(2)]
+    ids = [upload_motion(client, m, f"t{i}.npz")["id"] for i, m in enumerate(takes)]
+    anim = client.post("/api/v1/animations", json={"name": "resampled", "motion_ids": ids, "preset": "default"},
+                       headers=auth()).json()
+    job = client.post(f"/api/v1/animations/{anim['id']}/build", headers=auth()).json()
+    assert client.get(f"/api/v1/jobs/{job['id']}", headers=auth()).json()["status"] == "succeeded"
+    built = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
+    assert built["fps"] == 30 and [m["frames"] for m in built["motions"]] == [150, 150]  # resampled
+    n_splices = len(built["splices"]["items"])
+    assert built["clouds"]["splices"] == list(range(n_splices)) and n_splices > 0
+    m1 = built["motions"][0]
+    assert m1["loop"] is not None
+    new_loop = {"start": m1["loop"]["start"] + 2, "end": m1["loop"]["end"]}
+    r = client.post(f"/api/v1/animations/{anim['id']}/edits", json={"loops": {m1["id"]: new_loop}}, headers=auth())
+    assert r.status_code == 202, r.text
+    assert client.get(f"/api/v1/jobs/{r.json()['id']}", headers=auth()).json()["status"] == "succeeded"
+    edited = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
+    assert edited["motions"][0]["loop"]["start"] == new_loop["start"]
+    # every splice still has its deformed clouds (the changed one deformed anew), the repair figures stay
+    assert "clouds" in edited, "the edited version lost its clouds"
+    assert edited["clouds"]["splices"] == list(range(len(edited["splices"]["items"])))
+    assert edited["clouds"]["repair"] == built["clouds"]["repair"]
+    assert edited["quality"]["clouds"]["shape_gap_after"]["count"] == len(edited["splices"]["items"])
+    # the cloud figures are those of the same edit made in memory on the built graph, whose motions
+    # keep their clouds and repair report (the fit of shown frames changes with the shown frames:
+    # moving the loop start shows two frames fewer)
+    from kinegraph.motion.edits import apply_edits
+    from kinegraph.motion.params import preset
+    from kinegraph.motion.pipeline import build_graph
+
+    expected = apply_edits(build_graph(takes, preset("default")), loops={m1["id"]: new_loop}).to_json()
+    assert [m["range"] for m in edited["motions"]] == [m["range"] for m in expected["motions"]]
+    assert edited["quality"]["clouds"] == expected["quality"]["clouds"]
+    assert edited["quality"]["clouds"]["fit_shown_after"]["frames"] == sum(hi - lo + 1 for lo, hi in
+                                                                           (m["range"] for m in edited["motions"]))
