@@ -27,14 +27,18 @@ def built(sqlite_client):
 
 
 def _skeletons(client, anim_id):
+    """The version's prepared skeletons as the stored result reads back (``GraphResult.load``)."""
     app = client.app
     from kinegraph.db.models import Animation, GraphVersion
+    from kinegraph.motion.result import GraphResult
 
     with app.state.session_factory() as s:
         v = s.get(GraphVersion, s.get(Animation, anim_id).current_version_id)
-        path = app.state.blobs.path(f"{v.blob_prefix}/result/skeletons.npz")
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+        r = GraphResult.load(app.state.blobs.path(f"{v.blob_prefix}/result"))
+    out = {"joint_masks": r.joint_masks}
+    for i, m in enumerate(r.motions):
+        out[f"joints_{i}"], out[f"valid_{i}"] = m.joints, m.valid
+    return out
 
 
 def test_heat_map_is_the_core_distmotion_reduced_by_cell_minimum(built):

@@ -52,3 +52,50 @@ def test_an_edited_version_of_resampled_motions_keeps_its_clouds(sqlite_client):
     assert edited["quality"]["clouds"] == expected["quality"]["clouds"]
     assert edited["quality"]["clouds"]["fit_shown_after"]["frames"] == sum(hi - lo + 1 for lo, hi in
                                                                            (m["range"] for m in edited["motions"]))
+
+
+def test_a_version_stored_in_the_earlier_layout_still_serves_and_edits(sqlite_client):
+    """A version written before one arrays file (graph.json at the top, result/ with splices.npz,
+    skeletons.npz and spliced_clouds.npz) is served, mapped and edited after the upgrade; the edit
+    keeps every splice's clouds, the captured clouds matched frame by frame as the build resampled."""
+    import shutil
+
+    from old_layout import save_old_version
+
+    from kinegraph.db.models import Animation, GraphVersion
+    from kinegraph.motion.result import GraphResult
+
+    client = sqlite_client
+    takes = [_at_60_fps(swing(300, period=80.0, seed=i, cloud=True, name=f"take {i}")) for i in range(2)]
+    ids = [upload_motion(client, m, f"t{i}.npz")["id"] for i, m in enumerate(takes)]
+    anim = client.post("/api/v1/animations", json={"name": "old", "motion_ids": ids, "preset": "default"}, headers=auth()).json()
+    job = client.post(f"/api/v1/animations/{anim['id']}/build", headers=auth()).json()
+    assert client.get(f"/api/v1/jobs/{job['id']}", headers=auth()).json()["status"] == "succeeded"
+    built = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
+    blobs = client.app.state.blobs
+    with client.app.state.session_factory() as s:
+        prefix = s.get(GraphVersion, s.get(Animation, anim["id"]).current_version_id).blob_prefix
+    folder = blobs.path(prefix)
+    result = GraphResult.load(folder / "result")
+    shutil.rmtree(folder / "result")
+    save_old_version(result, folder)  # the folder as the server wrote it then
+    assert {p.name for p in (folder / "result").iterdir()} == {"graph.json", "splices.npz", "skeletons.npz", "spliced_clouds.npz"}
+
+    served = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
+    assert {k: v for k, v in served.items() if k not in ("splices", "clouds")} == {k: v for k, v in built.items() if k not in ("splices", "clouds")}
+    assert served["splices"]["items"] == built["splices"]["items"] and served["clouds"]["repair"] == built["clouds"]["repair"]
+    r = client.get(f"/api/v1/animations/{anim['id']}/distance", params={"a": "m1", "b": "m2", "size": 20}, headers=auth())
+    assert r.status_code == 200, r.text
+    assert r.json()["frames_a"] == 150 and r.json()["min"] is not None
+
+    m1 = built["motions"][0]
+    new_loop = {"start": m1["loop"]["start"] + 2, "end": m1["loop"]["end"]}
+    r = client.post(f"/api/v1/animations/{anim['id']}/edits", json={"loops": {m1["id"]: new_loop}}, headers=auth())
+    assert r.status_code == 202, r.text
+    assert client.get(f"/api/v1/jobs/{r.json()['id']}", headers=auth()).json()["status"] == "succeeded"
+    edited = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
+    assert edited["motions"][0]["loop"]["start"] == new_loop["start"]
+    assert edited["clouds"]["splices"] == list(range(len(edited["splices"]["items"])))
+    assert edited["quality"]["clouds"]["shape_gap_after"]["count"] == len(edited["splices"]["items"])
+    # the earlier layout kept only the repair summary, no per-frame figures: the edit cannot carry them
+    assert edited["clouds"]["repair"] is None

@@ -161,12 +161,14 @@ def add_version(app, animation_id: str, graph: dict | None = None, package: dict
     import json
 
     from kinegraph.db.models import Animation, GraphVersion, new_id
-    from kinegraph.services.store import version_prefix
+    from kinegraph.motion.io.result_store import GRAPH_FILE
+    from kinegraph.services.store import RESULT_DIR, version_prefix
 
     vid = new_id()
     prefix = version_prefix(vid)
-    with app.state.blobs.atomic_dir(prefix) as d:
-        (d / "graph.json").write_text(json.dumps(graph or GRAPH))
+    with app.state.blobs.atomic_dir(prefix) as d:  # graph.json where the store keeps it (no arrays: no build)
+        (d / RESULT_DIR).mkdir()
+        (d / RESULT_DIR / GRAPH_FILE).write_text(json.dumps(graph or GRAPH))
         if package is not None:
             (d / "package").mkdir()
             for k, v in package.items():

@@ -1,5 +1,9 @@
 """Motion readers and the native writer: the only file-system code of the pure core.
 
+Beside the motion readers below: ``graph_json`` (graph.json written and checked),
+``result_store`` (a built result's folder: graph.json and graph.npz, the only code that knows its
+files, with the atomic writers) and ``viewer_package`` (the tablet's package).
+
 Formats are recognised by content (``detect_format``); the extension is only a hint.
 Every reader returns a list of motions (UTKinect cuts one take into one motion per action; NTU
 and Azure Kinect give one per chosen body, option ``body``);

@@ -7,8 +7,8 @@ A result folder holds two files (docs/graph-json.md):
 =============  ===================================================================================
 ``graph.json``  the document (``graph_json.graph_document``), written last, atomically
 ``graph.npz``   every array of the result: the prepared skeletons and candidates, the spliced
-                frames, the deformed clouds of the spliced frames, the repair's per-frame figures
-                and, for a resampled motion, the captured frame each of its frames shows (so the
+                frames, the deformed clouds of the spliced frames with their deformation
+                reports, the repair's per-frame figures and, for a resampled motion, the captured frame each of its frames shows (so the
                 captured clouds can be put back frame by frame, ``GraphResult.with_captured_clouds``)
 =============  ===================================================================================
 
