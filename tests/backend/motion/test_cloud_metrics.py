@@ -208,3 +208,42 @@ def test_frames_with_empty_clouds_do_not_break_the_build(tmp_path):
         for k, (mi, f) in enumerate(np.asarray(s.replaced)):
             assert len(c.cloud(k)) == len(r.motions[mi].cloud(f))
     r.save(tmp_path)  # graph.json holds no NaN (json.dumps(allow_nan=False))
+
+
+def test_a_loaded_result_of_resampled_motions_gets_its_captured_clouds_back_frame_by_frame(tmp_path):
+    """Motions captured at 60 fps, graph at 30: the stored result keeps which captured frame each
+    prepared frame shows, so the clouds that go back are exactly the ones the build used (before,
+    they were put back only where nothing had been resampled)."""
+    from kinegraph.motion.params import preset
+    from kinegraph.motion.pipeline import build_graph
+    from kinegraph.motion.result import GraphResult
+
+    t = np.arange(400)
+    takes = []
+    for seed, period in ((1, 80), (2, 60)):
+        m = arm_motion(0.6 + 0.4 * np.sin(t / period * 2 * np.pi), n=300, seed=seed, name=f"take {seed}", colors=seed == 1)
+        takes.append(m.replace(fps=60.0, timestamps_us=np.round(np.arange(m.n_frames) * 1e6 / 60.0).astype(np.int64)))
+    r = build_graph(takes, preset("default"))
+    assert [m.n_frames for m in r.motions] == [200, 200] and all(s is not None for s in r.source_frames)
+    r.save(tmp_path)
+    back = GraphResult.load(tmp_path)
+    assert all(m.points is None for m in back.motions)
+    for a, b in zip(r.source_frames, back.source_frames):
+        np.testing.assert_array_equal(a, b)
+    full, notes = back.with_captured_clouds(takes)
+    assert notes == []
+    for a, b in zip(full.motions, r.motions):
+        np.testing.assert_array_equal(a.point_offsets, b.point_offsets)
+        np.testing.assert_array_equal(a.points, b.points)
+        assert (a.colors is None) == (b.colors is None) and (a.colors is None or np.array_equal(a.colors, b.colors))
+    # without the stored frames (an earlier folder) they are recomputed from the captured motion, as the build chose them
+    from dataclasses import replace
+
+    again, notes = replace(back, source_frames=()).with_captured_clouds(takes)
+    assert notes == [] and all(np.array_equal(a.points, b.points) for a, b in zip(again.motions, r.motions))
+    # a motion that does not match is left without clouds, and said so
+    short = takes[1].replace(joints=takes[1].joints[:300], joint_conf=takes[1].joint_conf[:300], valid=takes[1].valid[:300],
+                             timestamps_us=takes[1].timestamps_us[:300], points=takes[1].points[: takes[1].point_offsets[300]],
+                             point_offsets=takes[1].point_offsets[:301])
+    part, notes = replace(back, source_frames=()).with_captured_clouds([takes[0], short])
+    assert part.motions[0].points is not None and part.motions[1].points is None and len(notes) == 1

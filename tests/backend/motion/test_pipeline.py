@@ -206,6 +206,10 @@ def test_save_and_load_round_trip(result, tmp_path):
     for a, b in zip(old.motions, result.motions):
         np.testing.assert_array_equal(a.joints, b.joints)
         np.testing.assert_array_equal(a.timestamps_us, b.timestamps_us)
+    # saving into it again leaves the one layout: the old files go once the new graph.json is in place
+    old.save(tmp_path / "old")
+    assert {p.name for p in (tmp_path / "old").iterdir()} == {"graph.json", "graph.npz"}
+    assert GraphResult.load(tmp_path / "old").to_json() == result.to_json()
     for a, b in zip(back.splices(), result.splices()):
         assert a.n == b.n
         np.testing.assert_allclose(a.joints, b.joints)

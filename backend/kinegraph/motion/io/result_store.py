@@ -62,7 +62,8 @@ def save_result(result: Any, directory: str | os.PathLike, *, compact: bool = Fa
     """Write ``result`` (a ``GraphResult``) into ``directory`` (created): ``graph.npz``, then
     ``graph.json`` (indented, or without spaces when ``compact``). Each file is written to a
     temporary name and renamed, graph.json last, so a reader never sees a half-written graph.
-    Returns graph.json's path."""
+    Files of the earlier layout left in ``directory`` by an older build are removed once the new
+    graph.json is in place (it no longer names them). Returns graph.json's path."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     doc = result_document(result)
@@ -70,6 +71,8 @@ def save_result(result: Any, directory: str | os.PathLike, *, compact: bool = Fa
     write_npz_atomic(d / ARRAYS_FILE, **_arrays(result))
     text = json.dumps(doc, allow_nan=False, **({"separators": (",", ":")} if compact else {"indent": 1}))
     write_atomic(d / GRAPH_FILE, text.encode())
+    for name in (OLD_SPLICES_FILE, OLD_SKELETONS_FILE, OLD_CLOUDS_FILE):
+        (d / name).unlink(missing_ok=True)
     return d / GRAPH_FILE
 
 
