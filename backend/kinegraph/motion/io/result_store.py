@@ -14,7 +14,8 @@ A result folder holds two files (docs/graph-json.md):
 
 Folders of the earlier layout (``splices.npz``, ``skeletons.npz`` and ``spliced_clouds.npz`` beside
 graph.json: every folder written before issue 11) are read as they are: graph.json's
-``splices.file`` names the arrays file, so each folder says which layout it has.
+``splices.file`` names the arrays file, so each folder says which layout it has. Saving into such a
+folder removes the old files once the new graph.json is in place.
 """
 
 from __future__ import annotations
