@@ -16,7 +16,8 @@ from kinegraph.motion.synth.actor import corrupt_skeletons, render_motion
 from kinegraph.motion.camera import DepthCamera
 from kinegraph.motion.clouds.cloud_metrics import chamfer
 from kinegraph.motion.clouds.deform_splices import deform_frame_cloud
-from kinegraph.motion.clouds.fitting import fit_errors, repair_motions
+from kinegraph.motion.clouds.fit_error import fit_errors
+from kinegraph.motion.clouds.fitting import repair_motions
 from kinegraph.motion.params import DeformParams, preset
 from kinegraph.motion.synth.synthetic import synthetic_motion
 

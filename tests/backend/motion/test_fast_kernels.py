@@ -13,7 +13,7 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from kinegraph.motion.clouds import fitting
+from kinegraph.motion.clouds import exemplar_index, fit_error, fit_kernels, fitting
 from kinegraph.motion.params import preset
 
 
@@ -27,7 +27,7 @@ def prepared():
 
 def _pool(motions):
     sk = np.concatenate([m.joints[m.valid] for m in motions]).astype(np.float32)
-    mask = np.concatenate([fitting._joint_mask(m)[m.valid] for m in motions])
+    mask = np.concatenate([fit_error.joint_mask(m)[m.valid] for m in motions])
     return sk, mask
 
 
@@ -48,9 +48,9 @@ def test_pruned_exemplar_search_picks_what_the_full_grid_picks(prepared, distanc
     else:
         sub_shift = np.zeros((len(frames), 3), np.float32)
         skel_shift = np.zeros((len(sk), 3), np.float32)
-    grid = np.nan_to_num(fitting._fit_grid_kernel(subs, sub_shift, sk, mask, skel_shift, bones, use_bones), nan=np.inf)
+    grid = np.nan_to_num(fit_kernels.fit_grid_kernel(subs, sub_shift, sk, mask, skel_shift, bones, use_bones), nan=np.inf)
     k = 8
-    index = fitting._ExemplarIndex(sk, mask, skel_shift)
+    index = exemplar_index.ExemplarIndex(sk, mask, skel_shift)
     assert len(index.leaders) < len(sk) / 2, "poses a few centimetres apart share a leader"
     best, vals = index.topk(subs, sub_shift, bones, use_bones, k)
     ref = np.sort(grid, axis=1)[:, :k]

@@ -6,13 +6,8 @@ import numpy as np
 import pytest
 
 from kinegraph.motion import Motion
-from kinegraph.motion.clouds.fitting import (
-    RepairParams,
-    fit_error_pairs,
-    fit_error_to_skeletons,
-    fit_errors,
-    repair_motions,
-)
+from kinegraph.motion.clouds.fit_error import fit_error_pairs, fit_error_to_skeletons, fit_errors
+from kinegraph.motion.clouds.fitting import RepairParams, repair_motions
 from kgtest import BONES, capsule_cloud
 
 # capsule radius per bone (m): spine, neck/head, arms, legs

@@ -281,7 +281,7 @@ def cloud_quality(
         Per junction: ``shape_gap_before``, ``shape_gap_after``, ``fit_spliced_before``,
         ``fit_spliced_after``, ``handle_residual_mean``, ``edge_distortion_mean``; None without clouds.
     """
-    from kinegraph.motion.clouds.fitting import bones_for, fit_error_to_skeletons
+    from kinegraph.motion.clouds.fit_error import bones_for, fit_error_to_skeletons
 
     summary: dict = {}
     if report is not None:
