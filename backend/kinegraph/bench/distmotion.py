@@ -38,14 +38,10 @@ import tracemalloc
 import numba
 import numpy as np
 
-from kinegraph.motion.graph.distance import (
-    add_pose_distances,
-    dist_motion,
-    dist_motion_band,
-    dist_motion_reference,
-    local_minima_band,
-    window_valid,
-)
+from kinegraph.motion.graph.distance import dist_motion, dist_motion_band
+from kinegraph.motion.graph.distance_inputs import window_valid
+from kinegraph.motion.graph.distance_minima import local_minima_band
+from kinegraph.motion.graph.distance_reference import add_pose_distances, dist_motion_reference
 from kinegraph.motion.synth.synthetic import SYNTHETIC_KINDS, synthetic_motion
 
 DESCRIPTION = "DistMotion all pairs of 3,600 frames: numba kernel vs numpy reference; hour band throughput"

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from kinegraph.motion.graph.align import Alignment, aligned_dist_motion, fit_alignment
-from kinegraph.motion.graph.distance import dist_motion_reference
+from kinegraph.motion.graph.distance_reference import dist_motion_reference
 
 
 def test_rotation_is_right_handed_about_y():

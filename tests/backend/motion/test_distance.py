@@ -8,16 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kgtest import dataset_path
-from kinegraph.motion.graph.distance import (
-    dist_motion,
-    dist_motion_band,
-    dist_motion_blocks,
-    dist_motion_reference,
-    dist_pose,
-    local_minima_2d,
-    local_minima_band,
-    window_valid,
-)
+from kinegraph.motion.graph.distance import dist_motion, dist_motion_band, dist_motion_blocks, dist_pose
+from kinegraph.motion.graph.distance_inputs import window_valid
+from kinegraph.motion.graph.distance_minima import local_minima_2d, local_minima_band
+from kinegraph.motion.graph.distance_reference import dist_motion_reference
 
 INF = np.inf
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from kinegraph.motion.graph.distance import dist_motion_reference
+from kinegraph.motion.graph.distance_reference import dist_motion_reference
 from kinegraph.motion.graph.loops import find_loop
 from kinegraph.motion.params import preset, with_overrides
 from kinegraph.motion.synth.synthetic import synthetic_motion
