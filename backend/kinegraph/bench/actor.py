@@ -67,7 +67,8 @@ def run(quick: bool) -> dict:
         raise SystemExit("the actor benchmark measures against Open3D's ray caster: pip install -r backend/requirements-dev.txt "
                          f"(open3d-cpu; on Debian also apt-get install libusb-1.0-0) ({exc})") from None
 
-    from kinegraph.motion.synth.actor import Body, RenderParams, pose_body, rechain, render_depth, render_frame
+    from kinegraph.motion.synth.actor import RenderParams, render_depth, render_frame
+    from kinegraph.motion.synth.body import Body, pose_body, rechain
     from kinegraph.motion.camera import DepthCamera
     from kinegraph.motion.synth.synthetic import synthetic_motion
 

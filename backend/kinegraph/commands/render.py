@@ -48,7 +48,8 @@ def _outputs(out: Path, names: list[str]) -> list[Path]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from kinegraph.motion.synth.actor import corrupt_skeletons, render_motion, stage_before_camera
+    from kinegraph.motion.synth.actor import render_motion, stage_before_camera
+    from kinegraph.motion.synth.corruption import corrupt_skeletons
     from kinegraph.motion.camera import DepthCamera
     from kinegraph.motion.io import load_motions, save_npz
 

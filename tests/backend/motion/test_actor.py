@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 
 from kinegraph.motion import Motion
-from kinegraph.motion.synth.actor import (
-    PART_COLORS, PART_NAMES, Body, RenderParams, corrupt_skeletons, pose_body, rechain,
-    render_depth, render_motion, true_joints_from_meta,
-)
+from kinegraph.motion.synth.actor import RenderParams, render_depth, render_motion
+from kinegraph.motion.synth.body import PART_COLORS, PART_NAMES, Body, pose_body, rechain
+from kinegraph.motion.synth.corruption import corrupt_skeletons, true_joints_from_meta
 from kinegraph.motion.camera import CLEAN, DepthCamera, KinectNoise
 
 # Kinect v1 standing pose (HipCenter at the origin), metres; the sensor looks along +z.

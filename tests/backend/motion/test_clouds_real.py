@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from kgtest import dataset_path
-from kinegraph.motion.synth.actor import corrupt_skeletons, render_motion
+from kinegraph.motion.synth.actor import render_motion
+from kinegraph.motion.synth.corruption import corrupt_skeletons
 from kinegraph.motion.camera import DepthCamera
 from kinegraph.motion.clouds.cloud_metrics import chamfer
 from kinegraph.motion.clouds.deform_splices import deform_frame_cloud

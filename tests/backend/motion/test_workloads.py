@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kinegraph.motion.synth import synthetic
-from kinegraph.motion.synth.actor import true_joints_from_meta
+from kinegraph.motion.synth.corruption import true_joints_from_meta
 from kinegraph.motion.synth.workloads import Paper4Spec, demo_motions_with_clouds, paper4
 
 # the reference exercises, shortened (and at 320x240) so that a test generates them in seconds

@@ -2,9 +2,9 @@
 
 Both are made, never committed as files: skeletons from ``synthetic.synthetic_motion``, clouds
 rendered by the Kinect-like actor (``actor.render_motion``), and a share of the "sensor"
-skeletons corrupted the way Kinect gets them wrong (``actor.corrupt_skeletons``) while the
+skeletons corrupted the way Kinect gets them wrong (``corruption.corrupt_skeletons``) while the
 clouds show the true body.  The true skeleton of each corrupted frame is kept in
-``meta["corruption"]`` (``actor.true_joints_from_meta`` rebuilds the whole true skeleton).
+``meta["corruption"]`` (``corruption.true_joints_from_meta`` rebuilds the whole true skeleton).
 
 Generating paper-4 takes about a minute, so it is cached as native ``.npz`` files
 (``io.save_npz``) under ``cache_dir`` (default ``$KINEGRAPH_CACHE`` or ``~/.cache/kinegraph``),
@@ -24,8 +24,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kinegraph.motion import camera
-from kinegraph.motion.synth import actor, actor_raycast, synthetic
-from kinegraph.motion.synth.actor import corrupt_skeletons, render_motion
+from kinegraph.motion.synth import actor, actor_raycast, body, corruption, synthetic
+from kinegraph.motion.synth.actor import render_motion
+from kinegraph.motion.synth.corruption import corrupt_skeletons
 from kinegraph.motion.camera import DepthCamera
 from kinegraph.motion.types import Motion
 
@@ -45,7 +46,7 @@ class Paper4Spec:
 
 def _code_digest() -> str:
     h = hashlib.sha256()
-    for mod in (actor, actor_raycast, camera, synthetic):
+    for mod in (actor, body, corruption, actor_raycast, camera, synthetic):
         h.update(inspect.getsource(mod).encode())
     h.update(inspect.getsource(Paper4Spec).encode())
     return h.hexdigest()[:12]
