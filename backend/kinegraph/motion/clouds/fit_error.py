@@ -20,7 +20,7 @@ import numpy as np
 
 from kinegraph.motion.clouds.fit_kernels import fit_grid_kernel, fit_pairs_kernel
 from kinegraph.motion.joints import KINECT_V1_BONES
-from kinegraph.motion.params import DISTANCES
+from kinegraph.motion.params.clouds import DISTANCES
 from kinegraph.motion.types import Motion
 
 __all__ = [
