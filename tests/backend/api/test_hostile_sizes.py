@@ -291,7 +291,7 @@ def test_case2_pillow_decompression_bomb_is_4xx_not_500(tmp_path, monkeypatch):
     from PIL import Image
 
     from kinegraph.motion.io.budget import BudgetError
-    from kinegraph.motion.io.depth_sequence import read_depth_png
+    from kinegraph.motion.io.depth_png import read_depth_png
 
     monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", 1000)
     p = tmp_path / "0001.png"

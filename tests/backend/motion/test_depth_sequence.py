@@ -12,7 +12,8 @@ from kgtest import dataset_path
 from kinegraph.motion import Motion
 from kinegraph.motion.camera import DepthCamera
 from kinegraph.motion.io import ReaderError, load_motions
-from kinegraph.motion.io.depth_sequence import load_depth_sequence, read_depth_png
+from kinegraph.motion.io.depth_png import read_depth_png
+from kinegraph.motion.io.depth_sequence import load_depth_sequence
 
 MSR = ("depth_and_skeleton", "msr_action3d_a01_s01_e01")
 

@@ -19,7 +19,7 @@ kinect_v2_csv      ``kinect_v2``    Kinect v2 CSV dump, 25 joints with tracking 
 ntu                ``ntu``          NTU RGB+D ``.skeleton``, Kinect v2, one motion per chosen body
 azure_kinect       ``azure_kinect`` Azure Kinect body tracking JSON, 32 joints, per chosen body
 npz                ``npz``          native: every field of ``Motion``
-depth_sequence     ``depth_sequence`` folder (or zip) of 16-bit PNG depth frames
+depth_sequence     ``depth_sequence`` folder (or zip) of 16-bit PNG depth frames (``depth_png``, ``depth_fit``)
 =================  ==========================================================================
 """
 
@@ -275,7 +275,7 @@ def _unzip_pngs(fh: Any, source: str, dest: Path) -> None:
                 with zf.open(info) as src:
                     heads.append((info.filename, src.read(33)))
         # every frame's size from its IHDR, against the budget, before any pixel is inflated
-        from kinegraph.motion.io.depth_sequence import check_png_heads
+        from kinegraph.motion.io.depth_png import check_png_heads
 
         check_png_heads(heads, source)
         for info in members:
