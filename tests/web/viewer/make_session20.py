@@ -23,7 +23,8 @@ def main() -> None:
     import kinegraph.motion.io.viewer_package as vp
     from kinegraph.motion.params import preset
     from kinegraph.motion.pipeline import build_graph
-    from kinegraph.motion.synth.workloads import default_cache_dir, session20
+    from kinegraph.motion.io.workload_cache import default_cache_dir
+    from kinegraph.motion.synth.workloads import session20
 
     ap = argparse.ArgumentParser()
     ap.add_argument("out")

@@ -10,6 +10,7 @@ Generating paper-4 takes about a minute, so it is cached as native ``.npz`` file
 (``io.save_npz``) under ``cache_dir`` (default ``$KINEGRAPH_CACHE`` or ``~/.cache/kinegraph``),
 in a folder keyed by the parameters and by the source of the generating modules, so a change
 of the actor or of the synthetic skeletons makes a new cache instead of reusing a stale one.
+The cache's files are handled by ``io.workload_cache``, as is finding the real takes.
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ import hashlib
 import inspect
 import json
 import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +28,16 @@ from kinegraph.motion.synth import actor, actor_raycast, body, corruption, synth
 from kinegraph.motion.synth.actor import render_motion
 from kinegraph.motion.synth.corruption import corrupt_skeletons
 from kinegraph.motion.camera import DepthCamera
+from kinegraph.motion.io.workload_cache import (
+    atomic_write,
+    cache_folder,
+    cached_motions,
+    datasets_dir,
+    mark_complete,
+    missing_motion_files,
+    open_mapped_motions,
+    real_take_files,
+)
 from kinegraph.motion.types import Motion
 
 
@@ -50,12 +60,6 @@ def _code_digest() -> str:
         h.update(inspect.getsource(mod).encode())
     h.update(inspect.getsource(Paper4Spec).encode())
     return h.hexdigest()[:12]
-
-
-def default_cache_dir() -> Path:
-    """``$KINEGRAPH_CACHE`` or ``~/.cache/kinegraph``."""
-    env = os.environ.get("KINEGRAPH_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "kinegraph"
 
 
 def _reps(frames: int, fps: float, idle_s: float, period_s: float) -> int:
@@ -92,52 +96,6 @@ def _generate(
     return out
 
 
-def _atomic(path: Path, write: Callable[[str], None]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".part")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def _cached(key: dict, cache_dir: str | os.PathLike | None, make: Callable[[], list[Motion]], prefix: str,
-            mapped: bool = False) -> list[Motion]:
-    """The motions of ``key`` from the cache, else made and cached. ``mapped``: returned with
-    their clouds mapped from the cache files (``io.npz.open_npz_mapped``)."""
-    from kinegraph.motion.io import load_npz, save_npz
-    from kinegraph.motion.io.npz import open_npz_mapped
-
-    read = open_npz_mapped if mapped else load_npz
-
-    digest = hashlib.sha256(json.dumps({**key, "code": _code_digest()}, sort_keys=True).encode()).hexdigest()[:16]
-    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    folder = folder / f"{prefix}-{digest}"
-    done = folder / "complete.json"
-    if done.is_file():
-        try:
-            n = json.loads(done.read_text())["motions"]
-            return [read(folder / f"m{i}.npz") for i in range(n)]
-        except (ValueError, KeyError, OSError):
-            pass  # a damaged cache entry is regenerated (and rewritten) below
-    motions = make()
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        for i, m in enumerate(motions):
-            # write beside, then rename: an interrupted run never leaves a half-written file in use
-            _atomic(folder / f"m{i}.npz", lambda tmp, m=m: save_npz(m, tmp))
-        _atomic(done, lambda tmp: Path(tmp).write_text(json.dumps({**key, "motions": len(motions)}, sort_keys=True)))
-    except OSError:
-        return motions  # the cache is only a shortcut: an unwritable cache folder must not lose the result
-    if mapped:
-        n = len(motions)
-        del motions
-        return [read(folder / f"m{i}.npz") for i in range(n)]
-    return motions
-
-
 def paper4(
     *,
     seed: int = 0,
@@ -161,7 +119,7 @@ def paper4(
     frames : int
         Frames per motion (30 s at 30 fps).
     cache_dir : path, optional
-        Where to cache (default ``default_cache_dir()``).
+        Where to cache (default ``io.workload_cache.default_cache_dir()``).
     cache : bool
         False: always generate, write nothing.
     spec : Paper4Spec, optional
@@ -197,7 +155,7 @@ def paper4(
         return make()
     key = {"workload": "paper-4", "seed": seed, "points_per_frame": points_per_frame, "frames": frames,
            "spec": repr(spec)}
-    return _cached(key, cache_dir, make, "paper4", mapped=mapped)
+    return cached_motions(key, _code_digest(), cache_dir, make, "paper4", mapped=mapped)
 
 
 def demo_motions_with_clouds(
@@ -235,7 +193,7 @@ def demo_motions_with_clouds(
         return make()
     key = {"workload": "demo", "seed": seed, "points_per_frame": points_per_frame, "corrupt_share": corrupt_share,
            "corrupt_run_frames": list(corrupt_run_frames)}
-    return _cached(key, cache_dir, make, "demo")
+    return cached_motions(key, _code_digest(), cache_dir, make, "demo")
 
 
 # ---------------------------------------------------------------------------- session-20
@@ -251,18 +209,6 @@ class Session20Spec:
     corrupt_share: float = 0.1
     corrupt_run_frames: tuple[int, int] = (1, 6)
     camera_mode: str = "640x480"
-
-
-def datasets_dir() -> Path:
-    """``$KINEGRAPH_DATASETS`` or ``../shared/datasets`` beside the repository."""
-    env = os.environ.get("KINEGRAPH_DATASETS")
-    return Path(env) if env else Path(__file__).resolve().parents[3].parent / "shared" / "datasets"
-
-
-def real_take_files() -> list[Path]:
-    """The real Kinect v1 skeleton takes at 30 fps: Kinder-Gator's exercises, then MSRC-12's."""
-    root = datasets_dir() / "kinect_v1"
-    return sorted((root / "kindergator").glob("POSE-*.csv")) + sorted((root / "msrc12").glob("*.csv"))
 
 
 def _session_take(path: str, index: int, spec: Session20Spec) -> Motion:
@@ -298,7 +244,7 @@ def _make_session_motion(args: tuple) -> str:
     if spec.corrupt_share > 0:
         m, _, _ = corrupt_skeletons(m, spec.corrupt_share, seed=s, run_frames=spec.corrupt_run_frames)
     m = m.replace(meta={**m.meta, "workload": "session-20"})
-    _atomic(Path(out), lambda tmp: save_npz(m, tmp))
+    atomic_write(Path(out), lambda tmp: save_npz(m, tmp))
     return out
 
 
@@ -330,8 +276,6 @@ def session20(
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    from kinegraph.motion.io.npz import open_npz_mapped
-
     spec = spec or Session20Spec()
     if frames is not None or motions is not None:
         spec = Session20Spec(**{**spec.__dict__, **({"frames": frames} if frames else {}), **({"motions": motions} if motions else {})})
@@ -344,10 +288,8 @@ def session20(
            "takes": [f.name for f in files]}
     h = hashlib.sha256(inspect.getsource(_session_take).encode())
     digest = hashlib.sha256(json.dumps({**key, "code": _code_digest(), "take": h.hexdigest()}, sort_keys=True).encode()).hexdigest()[:16]
-    folder = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) / f"session20-{digest}"
-    folder.mkdir(parents=True, exist_ok=True)
-    todo = [(str(f), i, spec, points_per_frame, seed, str(folder / f"m{i}.npz"))
-            for i, f in enumerate(files) if not (folder / f"m{i}.npz").is_file()]
+    folder = cache_folder(cache_dir, f"session20-{digest}")
+    todo = [(str(files[i]), i, spec, points_per_frame, seed, str(path)) for i, path in missing_motion_files(folder, spec.motions)]
     done = spec.motions - len(todo)
     if todo:
         n = max(1, min(workers or os.cpu_count() or 1, len(todo)))
@@ -356,5 +298,5 @@ def session20(
                 done += 1
                 if progress is not None:
                     progress(done, spec.motions)
-        (folder / "complete.json").write_text(json.dumps({**key, "motions": spec.motions}, sort_keys=True))
-    return [open_npz_mapped(folder / f"m{i}.npz") for i in range(spec.motions)]
+        mark_complete(folder, key, spec.motions)
+    return open_mapped_motions(folder, spec.motions)
