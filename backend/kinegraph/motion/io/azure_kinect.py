@@ -117,7 +117,7 @@ def read(data: bytes, *, source: str, name: str | None = None, body=None) -> lis
                 conf = _CONF[c[order]]
             t = tracks.get(bid)
             if t is None:
-                t = tracks[bid] = bodies_mod.Track(bid, np.zeros(F, bool), np.zeros((F, NJ, 3)), np.zeros((F, NJ), np.uint8))
+                t = tracks[bid] = bodies_mod.Track.empty(bid, F, NJ)
             if t.present[f]:
                 raise ReaderError(source, f"body {bid} appears twice", frame=f)
             q = p[order] * 1e-3
@@ -130,15 +130,12 @@ def read(data: bytes, *, source: str, name: str | None = None, body=None) -> lis
     picked, evidence = bodies_mod.choose(ordered, choice, source)
     base = name or stem(source)
     out = []
-    for k in picked:
-        t = ordered[k]
-        idx = np.nonzero(t.present)[0]
-        a, b = int(idx[0]), int(idx[-1]) + 1
+    for k, t, a, b in bodies_mod.spans(ordered, picked):
         ts = t_us[a:b] - t_us[a]
         out.append(Motion.from_joints(
             t.joints[a:b],
             nominal_fps(ts, 30.0),
-            name=base if len(picked) == 1 and choice != "all" else f"{base}: body {k}",
+            name=bodies_mod.motion_name(base, picked, choice, k),
             valid=t.present[a:b],
             joint_conf=np.where(t.present[a:b, None], t.conf[a:b], 0).astype(np.uint8),
             timestamps_us=ts,

@@ -17,6 +17,7 @@ says which bodies:
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +48,11 @@ class Track:
     present: np.ndarray
     joints: np.ndarray
     conf: np.ndarray
+
+    @classmethod
+    def empty(cls, body_id: str, frames: int, joints: int) -> "Track":
+        """A body not yet seen in any of ``frames`` frames of ``joints`` joints."""
+        return cls(body_id, np.zeros(frames, bool), np.zeros((frames, joints, 3)), np.zeros((frames, joints), np.uint8))
 
     @property
     def frames(self) -> int:
@@ -99,3 +105,17 @@ def choose(tracks: list[Track], body: str | int, source: str) -> tuple[list[int]
     rule = (f"main actor: of the bodies tracked in >= {MAIN_FRAME_SHARE:.0%} of the frames of the longest-tracked, "
             f"the one that moves most")
     return [k], {"rule": rule, "bodies": listing}
+
+
+def spans(tracks: list[Track], picked: list[int]) -> Iterator[tuple[int, Track, int, int]]:
+    """Each picked track (index ``k`` into ``tracks``) with the frames ``a`` .. ``b`` - 1 its
+    motion holds: from its first to its last tracked frame."""
+    for k in picked:
+        t = tracks[k]
+        idx = np.nonzero(t.present)[0]
+        yield k, t, int(idx[0]), int(idx[-1]) + 1
+
+
+def motion_name(base: str, picked: list[int], body: str | int, k: int) -> str:
+    """The name of track ``k``'s motion: the file's name when it is the one body read, else ``"<name>: body <k>"``."""
+    return base if len(picked) == 1 and body != "all" else f"{base}: body {k}"

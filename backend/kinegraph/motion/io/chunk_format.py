@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from kinegraph.motion.io.npz import read_npy_header
+
 REQUIRED = ("timestamps_us", "joints", "joint_conf")
 OPTIONAL = ("valid", "points", "point_offsets", "colors")
 KNOWN = REQUIRED + OPTIONAL
@@ -89,11 +91,7 @@ def _headers(fh: Any, max_member_bytes: int) -> dict[str, tuple[tuple[int, ...],
                                   f"chunk limit of {max_member_bytes}; send fewer frames per chunk")
         try:
             with zf.open(info) as f:
-                version = np.lib.format.read_magic(f)
-                if version == (1, 0):
-                    shape, _fortran, dtype = np.lib.format.read_array_header_1_0(f)
-                else:
-                    shape, _fortran, dtype = np.lib.format.read_array_header_2_0(f)
+                shape, _fortran, dtype = read_npy_header(f)
                 header_len = f.tell()
         except (ValueError, OSError, EOFError, zipfile.BadZipFile, RuntimeError) as exc:
             raise ChunkError(400, f"chunk member {member!r} is not a readable .npy array ({exc})") from None

@@ -94,22 +94,12 @@ def detect_head(head: bytes, source: str) -> str:
         text = head.decode("latin-1")
     from kinegraph.motion.io import azure_kinect, bvh, kinect_v2, kindergator, msr_action3d, msrc12, ntu, utkinect
 
-    if bvh.looks_like(text):
-        return "bvh"
-    if azure_kinect.looks_like(text):
-        return "azure_kinect"
-    if kinect_v2.looks_like(text):
-        return "kinect_v2_csv"
-    if ntu.looks_like(text):
-        return "ntu"
-    if kindergator.looks_like(text):
-        return "kindergator"
-    if msrc12.looks_like(text):
-        return "msrc12"
-    if utkinect.looks_like(text):
-        return "utkinect"
-    if msr_action3d.looks_like(text):
-        return "msr_action3d"
+    # in this order: the first reader that recognises the text names the format
+    for fmt, reader in (("bvh", bvh), ("azure_kinect", azure_kinect), ("kinect_v2_csv", kinect_v2), ("ntu", ntu),
+                        ("kindergator", kindergator), ("msrc12", msrc12), ("utkinect", utkinect),
+                        ("msr_action3d", msr_action3d)):
+        if reader.looks_like(text):
+            return fmt
     problem = msr_action3d.explain_screen_space(text)
     if problem:
         raise ReaderError(source, problem)

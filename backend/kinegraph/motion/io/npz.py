@@ -38,6 +38,14 @@ _KNOWN = {
 }
 
 
+def read_npy_header(f: IO[bytes]) -> tuple[tuple[int, ...], bool, np.dtype]:
+    """Shape, Fortran order and dtype from the header of the ``.npy`` stream ``f`` (format 1.0, else
+    read as 2.0), leaving ``f`` at the first byte of data; raises ``ValueError`` for a damaged header."""
+    version = np.lib.format.read_magic(f)
+    read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+    return read(f)
+
+
 def native_header(motion: Motion) -> dict[str, np.ndarray]:
     """The non-frame arrays of a native ``.npz`` (format tag, fps, joint names, name, joint set,
     sensor, source): added to a chunk's frame arrays they make it a motion file ``load_npz`` reads."""
@@ -280,9 +288,7 @@ def _stored_members(fh: Any, names: tuple[str, ...]) -> dict[str, tuple[int, tup
             if info is None or info.compress_type != zipfile.ZIP_STORED:
                 continue
             with zf.open(info) as m:
-                version = np.lib.format.read_magic(m)
-                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
-                shape, fortran, dtype = read(m)
+                shape, fortran, dtype = read_npy_header(m)
                 header_len = m.tell()
             if fortran and len(shape) > 1:
                 continue
@@ -309,11 +315,7 @@ def _check_sizes(fh: Any, src: str) -> None:
             if not info.filename.endswith(".npy"):
                 raise ReaderError(src, f"member {info.filename!r} is not a .npy array: this zip is not an .npz")
             with zf.open(info) as m:
-                version = np.lib.format.read_magic(m)
-                if version == (1, 0):
-                    shape, _, dtype = np.lib.format.read_array_header_1_0(m)
-                else:
-                    shape, _, dtype = np.lib.format.read_array_header_2_0(m)
+                shape, _, dtype = read_npy_header(m)
             key = info.filename[:-4]
             if key in _KNOWN:  # loaded (others are only named): its bytes, and a cast copy when not native
                 nbytes = math.prod(int(d) for d in shape) * dtype.itemsize

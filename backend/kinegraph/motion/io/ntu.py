@@ -23,7 +23,7 @@ import numpy as np
 
 from kinegraph.motion.io import bodies as bodies_mod
 from kinegraph.motion.io.errors import ReaderError
-from kinegraph.motion.io.text import check_frames, decode_text, stem
+from kinegraph.motion.io.text import check_frames, decode_text, is_number, stem
 from kinegraph.motion.joints import KINECT_V2
 from kinegraph.motion.types import Motion
 
@@ -79,19 +79,11 @@ class _Cursor:
         try:
             v = np.array([float(x) for x in f])
         except ValueError:
-            bad = next(x for x in f if not _isfloat(x))
+            bad = next(x for x in f if not is_number(x))
             raise ReaderError(self.source, f"non-numeric value {bad[:40]!r} ({what})", line=no) from None
         if not np.isfinite(v).all():
             raise ReaderError(self.source, f"non-finite value ({what})", line=no)
         return v
-
-
-def _isfloat(x: str) -> bool:
-    try:
-        float(x)
-    except ValueError:
-        return False
-    return True
 
 
 def read(data: bytes, *, source: str, name: str | None = None, body=None) -> list[Motion]:
@@ -123,7 +115,7 @@ def read(data: bytes, *, source: str, name: str | None = None, body=None) -> lis
             cur.count(f"the joint count of frame {f}", NJ, NJ)
             t = tracks.get(bid)
             if t is None:
-                t = tracks[bid] = bodies_mod.Track(bid, np.zeros(F, bool), np.zeros((F, NJ, 3)), np.zeros((F, NJ), np.uint8))
+                t = tracks[bid] = bodies_mod.Track.empty(bid, F, NJ)
             if t.present[f]:
                 raise ReaderError(source, f"body {bid} appears twice in frame {f}", line=no)
             for j in range(NJ):
@@ -144,15 +136,11 @@ def read(data: bytes, *, source: str, name: str | None = None, body=None) -> lis
     picked, evidence = bodies_mod.choose(ordered, choice, source)
     base = name or stem(source)
     out = []
-    for k in picked:
-        t = ordered[k]
-        idx = np.nonzero(t.present)[0]
-        a, b = int(idx[0]), int(idx[-1]) + 1
-        label = base if len(picked) == 1 and choice != "all" else f"{base}: body {k}"
+    for k, t, a, b in bodies_mod.spans(ordered, picked):
         out.append(Motion.from_joints(
             t.joints[a:b],
             FPS,
-            name=label,
+            name=bodies_mod.motion_name(base, picked, choice, k),
             valid=t.present[a:b],
             joint_conf=np.where(t.present[a:b, None], t.conf[a:b], 0).astype(np.uint8),
             joint_set="kinect_v2",
