@@ -39,6 +39,18 @@ def _bbox(lo, hi, fx, fy, cx, cy, W, H):
     return iu0, iu1, iv0, iv1
 
 
+@numba.njit(cache=True, inline="always")
+def _cap_hit(dx, dy, dz, ocx, ocy, ocz, ococ, rr, r):
+    """A unit ray from the camera against a capsule's end-cap sphere (radius r, centre -oc):
+    the ray parameter of the nearer hit (-1 when it misses) and the unit normal there."""
+    bb = dx * ocx + dy * ocy + dz * ocz
+    hh = bb * bb - (ococ - rr)
+    if hh > 0.0:
+        t = -bb - math.sqrt(hh)
+        return t, (ocx + t * dx) / r, (ocy + t * dy) / r, (ocz + t * dz) / r
+    return -1.0, 0.0, 0.0, 0.0
+
+
 @numba.njit(cache=True)
 def raycast(cap_a, cap_b, cap_r, cap_part, ell_c, ell_R, ell_s, ell_part, rx, ry, fx, fy, cx, cy):
     """Nearest-hit depth, part and incidence cosine of every pixel.
@@ -127,13 +139,7 @@ def raycast(cap_a, cap_b, cap_r, cap_part, ell_c, ell_R, ell_s, ell_part, rx, ry
                             ocx, ocy, ocz, ococ = oax, oay, oaz, oaoa
                         else:
                             ocx, ocy, ocz, ococ = obx, oby, obz, obob
-                        bb = dx * ocx + dy * ocy + dz * ocz
-                        hh = bb * bb - (ococ - rr)
-                        if hh > 0.0:
-                            t = -bb - math.sqrt(hh)
-                            nx = (ocx + t * dx) / r
-                            ny = (ocy + t * dy) / r
-                            nz = (ocz + t * dz) / r
+                        t, nx, ny, nz = _cap_hit(dx, dy, dz, ocx, ocy, ocz, ococ, rr, r)
                 elif A <= 1e-12:
                     # ray parallel to the axis: only the nearer cap can be hit
                     best = 1e30
@@ -142,15 +148,10 @@ def raycast(cap_a, cap_b, cap_r, cap_part, ell_c, ell_R, ell_s, ell_part, rx, ry
                             ocx, ocy, ocz, ococ = oax, oay, oaz, oaoa
                         else:
                             ocx, ocy, ocz, ococ = obx, oby, obz, obob
-                        bb = dx * ocx + dy * ocy + dz * ocz
-                        hh = bb * bb - (ococ - rr)
-                        if hh > 0.0:
-                            ts = -bb - math.sqrt(hh)
-                            if 0.0 < ts < best:
-                                best = ts
-                                nx = (ocx + ts * dx) / r
-                                ny = (ocy + ts * dy) / r
-                                nz = (ocz + ts * dz) / r
+                        ts, hx, hy, hz = _cap_hit(dx, dy, dz, ocx, ocy, ocz, ococ, rr, r)
+                        if 0.0 < ts < best:
+                            best = ts
+                            nx, ny, nz = hx, hy, hz
                     if best < 1e30:
                         t = best
                 if t > 0.0:
