@@ -13,6 +13,8 @@ import hashlib
 import re
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
+from typing import Any
 
 from fastapi import Request
 from fastapi.responses import Response
@@ -36,60 +38,55 @@ def _media(name: str) -> str:
     return "application/json" if name.endswith(".json") else "application/octet-stream"
 
 
-class _GzipCache:
-    """Gzipped bodies by ETag, so many viewers of one package compress each block once."""
+class _BytesLRU:
+    """Bytes by key, at most ``max_bytes`` in all, least recently used out; thread-safe."""
 
-    def __init__(self, max_bytes: int = 64 * 1024 * 1024) -> None:
+    def __init__(self, max_bytes: int) -> None:
         self.max_bytes, self.size = max_bytes, 0
-        self.items: OrderedDict[str, bytes] = OrderedDict()
+        self.items: OrderedDict[Any, bytes] = OrderedDict()
         self.lock = threading.Lock()
 
-    def get(self, etag: str, data: bytes) -> bytes:
+    def _get_or_make(self, key: Any, make: Callable[[], bytes], keep_at_most: int) -> bytes:
+        """The bytes of ``key``, else ``make()`` (outside the lock), kept when at most ``keep_at_most`` bytes."""
         with self.lock:
-            hit = self.items.get(etag)
+            hit = self.items.get(key)
             if hit is not None:
-                self.items.move_to_end(etag)
+                self.items.move_to_end(key)
                 return hit
-        z = gzip.compress(data, compresslevel=5, mtime=0)
+        data = make()
         with self.lock:
-            if etag not in self.items and len(z) <= self.max_bytes:
-                self.items[etag] = z
-                self.size += len(z)
-                while self.size > self.max_bytes:
-                    _k, old = self.items.popitem(last=False)
-                    self.size -= len(old)
-        return z
-
-
-_GZIP = _GzipCache()
-
-
-class _BodyCache:
-    """Bytes of immutable blobs of a remote store (committed versions' files), least recently used out."""
-
-    def __init__(self, max_bytes: int = 128 * 1024 * 1024) -> None:
-        self.max_bytes, self.size = max_bytes, 0
-        self.items: OrderedDict[tuple[int, str], bytes] = OrderedDict()
-        self.lock = threading.Lock()
-
-    def get(self, blobs: BlobStorage, key: str) -> bytes:
-        if blobs.kind == "folder":  # the page cache of the OS does this for a folder
-            return blobs.get(key)
-        k = (id(blobs), key)
-        with self.lock:
-            hit = self.items.get(k)
-            if hit is not None:
-                self.items.move_to_end(k)
-                return hit
-        data = blobs.get(key)
-        with self.lock:
-            if k not in self.items and len(data) <= self.max_bytes // 4:
-                self.items[k] = data
+            if key not in self.items and len(data) <= keep_at_most:
+                self.items[key] = data
                 self.size += len(data)
                 while self.size > self.max_bytes:
                     _k, old = self.items.popitem(last=False)
                     self.size -= len(old)
         return data
+
+
+class _GzipCache(_BytesLRU):
+    """Gzipped bodies by ETag, so many viewers of one package compress each block once."""
+
+    def __init__(self, max_bytes: int = 64 * 1024 * 1024) -> None:
+        super().__init__(max_bytes)
+
+    def get(self, etag: str, data: bytes) -> bytes:
+        return self._get_or_make(etag, lambda: gzip.compress(data, compresslevel=5, mtime=0), self.max_bytes)
+
+
+_GZIP = _GzipCache()
+
+
+class _BodyCache(_BytesLRU):
+    """Bytes of immutable blobs of a remote store (committed versions' files), least recently used out."""
+
+    def __init__(self, max_bytes: int = 128 * 1024 * 1024) -> None:
+        super().__init__(max_bytes)
+
+    def get(self, blobs: BlobStorage, key: str) -> bytes:
+        if blobs.kind == "folder":  # the page cache of the OS does this for a folder
+            return blobs.get(key)
+        return self._get_or_make((id(blobs), key), lambda: blobs.get(key), self.max_bytes // 4)
 
 
 _BODIES = _BodyCache()
