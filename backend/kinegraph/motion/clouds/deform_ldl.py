@@ -163,6 +163,18 @@ def _node_graph(indptr, indices, n, block):
     return adj
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _slot(r, j, mark, where, Ai, w):
+    """Where row ``r`` sits in column ``j`` of the pattern being built (appended at ``w`` when it is
+    new to the column), and the next free position."""
+    if mark[r] != j:
+        mark[r] = j
+        where[r] = w
+        Ai[w] = r
+        w += 1
+    return where[r], w
+
+
 @numba.njit(cache=True, nogil=True)
 def _union_pattern(indptr, indices, perm, iperm, n, brows, bcols):
     """CSC pattern (rows unsorted) of A_lin + blocks + diagonal, permuted by ``perm``, and where
@@ -196,29 +208,11 @@ def _union_pattern(indptr, indices, perm, iperm, n, brows, bcols):
         c = perm[j]
         Ap[j] = w
         for p in range(indptr[c], indptr[c + 1]):
-            r = iperm[indices[p]]
-            if mark[r] != j:
-                mark[r] = j
-                where[r] = w
-                Ai[w] = r
-                w += 1
-            pos_lin[p] = where[r]
+            pos_lin[p], w = _slot(iperm[indices[p]], j, mark, where, Ai, w)
         for q in range(bstart[c], bstart[c + 1]):
             t = bent[q]
-            r = iperm[brows[t // E, t % E]]
-            if mark[r] != j:
-                mark[r] = j
-                where[r] = w
-                Ai[w] = r
-                w += 1
-            pos_blocks[t] = where[r]
-        r = j
-        if mark[r] != j:
-            mark[r] = j
-            where[r] = w
-            Ai[w] = r
-            w += 1
-        pos_diag[c] = where[r]
+            pos_blocks[t], w = _slot(iperm[brows[t // E, t % E]], j, mark, where, Ai, w)
+        pos_diag[c], w = _slot(j, j, mark, where, Ai, w)
     Ap[n] = w
     return Ap, Ai[:w].copy(), pos_lin, pos_blocks, pos_diag
 
