@@ -1,7 +1,7 @@
 """Repair and deformation on Kinect-like and real clouds (DESIGN.md 4.6-4.7, docs/clouds.md).
 
 * the synthetic actor (ray-cast capsule body, Kinect v1 noise) with 10 % of its sensor
-  skeletons corrupted (``actor.corrupt_skeletons``): what repair finds and fixes;
+  skeletons corrupted (``corruption.corrupt_skeletons``): what repair finds and fixes;
 * the real MSR Action3D a01_s01_e01 depth + skeleton pair: the fit error distribution, what
   repair does, and deformation between real frames.
 """
