@@ -16,6 +16,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from kinegraph.motion.clouds.topk import topk_insert
 from kinegraph.motion.params import DeformParams
 
 @numba.njit(cache=True)
@@ -92,14 +93,7 @@ def _blend_impl(v, g, k, vlab, glab, allowed):
                     d_any = min(d_any, d)
                     if restrict and not allowed[vlab[i], glab[j]]:
                         continue
-                    if d < bd[k]:
-                        m = k
-                        while m > 0 and bd[m - 1] > d:
-                            bd[m] = bd[m - 1]
-                            bi[m] = bi[m - 1]
-                            m -= 1
-                        bd[m] = d
-                        bi[m] = j
+                    topk_insert(bd, bi, d, j)
                 # restricted nodes missing or much farther than the nearest node (an occluded limb
                 # has no nodes of its own): fall back to all nodes
                 if not restrict or (bd[k] < 1e300 and bd[0] <= 4.0 * d_any + 1e-12):

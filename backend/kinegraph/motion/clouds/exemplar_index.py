@@ -14,6 +14,7 @@ import numba
 import numpy as np
 
 from kinegraph.motion.clouds.fit_kernels import mean_dist, prims
+from kinegraph.motion.clouds.topk import topk_insert
 
 
 #: exemplars within this many metres (largest joint displacement, root-aligned when the search
@@ -79,21 +80,6 @@ def _leader_clusters(skels, masks, shift, radius):
 
 
 @numba.njit(cache=True, nogil=True)
-def _topk_insert(vals, idx, v, s):
-    """Insert (v, s) into the ascending top-k arrays ``vals``/``idx`` if it belongs there."""
-    k = vals.shape[0]
-    if not v < vals[k - 1]:
-        return
-    m = k - 1
-    while m > 0 and vals[m - 1] > v:
-        vals[m] = vals[m - 1]
-        idx[m] = idx[m - 1]
-        m -= 1
-    vals[m] = v
-    idx[m] = s
-
-
-@numba.njit(cache=True, nogil=True)
 def _score(subsets, q, n, sub_shift, skels, masks, skel_shift, s, bones, use_bones, prim):
     K = prims(skels[s], masks[s], bones, use_bones, sub_shift[q, 0] - skel_shift[s, 0],
                sub_shift[q, 1] - skel_shift[s, 1], sub_shift[q, 2] - skel_shift[s, 2], prim)
@@ -131,7 +117,7 @@ def _coarse_topk_kernel(subsets, sub_shift, skels, masks, skel_shift, bones, use
             v = _score(subsets, q, n, sub_shift, skels, masks, skel_shift, tops[t], bones, use_bones, prim)
             tv_[t] = v
             lb[t] = v - top_reach[t]
-            _topk_insert(tv, ti, v, tops[t])
+            topk_insert(tv, ti, v, tops[t])
         order = np.argsort(lb)
         for oi in range(T):
             t = order[oi]
@@ -145,13 +131,13 @@ def _coarse_topk_kernel(subsets, sub_shift, skels, masks, skel_shift, bones, use
                     if tv_[t] - top_disp[u] - radius[u] > tv[k - 1] + _BOUND_SLACK:
                         continue
                     lv = _score(subsets, q, n, sub_shift, skels, masks, skel_shift, s0, bones, use_bones, prim)
-                    _topk_insert(tv, ti, lv, s0)
+                    topk_insert(tv, ti, lv, s0)
                 for mi in range(members_start[u], members_start[u + 1]):
                     s = members[mi]
                     if lv - disp[s] > tv[k - 1] + _BOUND_SLACK:
                         continue
                     v = _score(subsets, q, n, sub_shift, skels, masks, skel_shift, s, bones, use_bones, prim)
-                    _topk_insert(tv, ti, v, s)
+                    topk_insert(tv, ti, v, s)
         for m in range(k):
             out_i[q, m] = ti[m]
             out_v[q, m] = tv[m]
