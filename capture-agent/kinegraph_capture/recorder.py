@@ -19,7 +19,7 @@ from .cloud import mask_to_cloud, voxel_downsample
 from .frames import DeviceInfo, Frame
 from .joints import joint_names
 from .segment import SegmentParams, Segmenter
-from .sources.base import EndOfStream, Source, SourceError
+from .sources.base import EndOfStream, Source, SourceError, offer
 from .spool import Spool, Take
 from .trackers import AsyncTracker, TrackStats, skeleton_provider
 
@@ -171,18 +171,8 @@ class Recorder:
                 if last_index is not None and f.index > last_index + 1:
                     self.stats.frames_dropped += f.index - last_index - 1   # the device skipped them
                 last_index = f.index
-                if self.params.lossless:
-                    while not self.stop.is_set():
-                        try:
-                            self._frames.put(f, timeout=0.2)
-                            break
-                        except queue.Full:
-                            continue
-                else:
-                    try:
-                        self._frames.put_nowait(f)
-                    except queue.Full:
-                        self.stats.frames_dropped += 1
+                if offer(self._frames, f, self.stop, self.params.lossless):
+                    self.stats.frames_dropped += 1
         except Exception as exc:
             self.stats.error = str(exc)
         finally:

@@ -1,8 +1,12 @@
-"""The interface every source implements: open, read frames with a timeout, close."""
+"""The interface every source implements: open, read frames with a timeout, close; and how a
+frame is handed on to the thread that reads it (``offer``)."""
 
 from __future__ import annotations
 
 import abc
+import queue
+import threading
+from typing import Any
 
 from ..frames import DeviceInfo, Frame
 
@@ -54,3 +58,24 @@ class Source(abc.ABC):
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def offer(q: queue.Queue, item: Any, stop: threading.Event, lossless: bool) -> bool:
+    """Hand ``item`` on through ``q``; True when it was dropped.
+
+    Lossless: wait for room (in 0.2 s steps) until it is taken or ``stop`` is set, never dropping
+    it. Otherwise only when there is room now: a reader that is behind loses the item.
+    """
+    if lossless:
+        while not stop.is_set():
+            try:
+                q.put(item, timeout=0.2)
+                return False
+            except queue.Full:
+                continue
+        return False
+    try:
+        q.put_nowait(item)
+    except queue.Full:
+        return True
+    return False

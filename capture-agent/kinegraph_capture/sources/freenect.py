@@ -43,7 +43,7 @@ import numpy as np
 
 from ..frames import DeviceInfo, Frame
 from ..intrinsics import Intrinsics
-from .base import EndOfStream, Source, SourceError
+from .base import EndOfStream, Source, SourceError, offer
 
 W, H = 640, 480
 DEPTH_BYTES = W * H * 2
@@ -391,18 +391,7 @@ class FreenectSource(Source):
             self._t0 = now
         item = (self._n, int(round((now - self._t0) * 1e6)), raw, self._rgb)
         self._n += 1
-        if self.lossless:
-            while not self._stop.is_set():
-                try:
-                    self._q.put(item, timeout=0.2)
-                    return
-                except queue.Full:
-                    continue
-        else:
-            try:
-                self._q.put_nowait(item)
-            except queue.Full:
-                pass   # the reader is behind: the frame number shows the gap
+        offer(self._q, item, self._stop, self.lossless)   # a frame dropped shows as a gap in the frame numbers
 
     def _events(self) -> None:
         lib = self._lib
