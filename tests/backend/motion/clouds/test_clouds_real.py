@@ -1,7 +1,7 @@
 """Repair and deformation on Kinect-like and real clouds (DESIGN.md 4.6-4.7, docs/clouds.md).
 
 * the synthetic actor (ray-cast capsule body, Kinect v1 noise) with 10 % of its sensor
-  skeletons corrupted (``actor.corrupt_skeletons``): what repair finds and fixes;
+  skeletons corrupted (``corruption.corrupt_skeletons``): what repair finds and fixes;
 * the real MSR Action3D a01_s01_e01 depth + skeleton pair: the fit error distribution, what
   repair does, and deformation between real frames.
 """
@@ -12,11 +12,13 @@ import numpy as np
 import pytest
 
 from kgtest import dataset_path
-from kinegraph.motion.synth.actor import corrupt_skeletons, render_motion
+from kinegraph.motion.synth.actor import render_motion
+from kinegraph.motion.synth.corruption import corrupt_skeletons
 from kinegraph.motion.camera import DepthCamera
 from kinegraph.motion.clouds.cloud_metrics import chamfer
 from kinegraph.motion.clouds.deform_splices import deform_frame_cloud
-from kinegraph.motion.clouds.fitting import fit_errors, repair_motions
+from kinegraph.motion.clouds.fit_error import fit_errors
+from kinegraph.motion.clouds.fitting import repair_motions
 from kinegraph.motion.params import DeformParams, preset
 from kinegraph.motion.synth.synthetic import synthetic_motion
 

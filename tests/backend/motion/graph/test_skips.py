@@ -4,7 +4,7 @@ the hold's far end does."""
 
 import numpy as np
 
-from kinegraph.motion.graph.distance import dist_motion_reference
+from kinegraph.motion.graph.distance_reference import dist_motion_reference
 from kinegraph.motion.graph.transitions import Query, pair_search
 from kinegraph.motion.params import preset, with_overrides
 
