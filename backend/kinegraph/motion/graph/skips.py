@@ -12,6 +12,8 @@ import numpy as np
 from kinegraph.motion.cancel import check
 from kinegraph.motion.graph.loops import Loop
 from kinegraph.motion.graph.playback import Edge, model_of
+from kinegraph.motion.graph.quality import accel_reference, seam_jerk
+from kinegraph.motion.graph.splice import make_splice
 from kinegraph.motion.graph.transitions import Query, Transition, motion_ranges, pair_search
 from kinegraph.motion.params import GraphParams
 
@@ -37,7 +39,8 @@ def find_skips(
     take holds after it before the exit (Kovar et al. 2002 pair the frames of one motion too).
 
     Per motion with a loop, up to ``transitions.skips_per_motion`` are chosen greedily: each time
-    the candidate that most lowers the mean, over the loop's tap moments and the other motions, of
+    the candidate whose splice has a seam jerk of at most ``bridges.max_seam_jerk`` (1.0) that most
+    lowers the mean, over the loop's tap moments and the other motions, of
     the wait until that motion's first frame (the skip's blend, then the best exit from where it
     lands with the graph's routes onward), ties by cost; none that lowers nothing. Sorted by
     (source, target, from_frame) as ``find_transitions``.
@@ -53,6 +56,7 @@ def find_skips(
     ranges = motion_ranges(joints, valid, loops, joint_masks, params, n)
     model = model_of([len(X) for X in joints], loops, trans, n)
     span = Edge(0, 1, 0, 0, n).span
+    ref = accel_reference(joints, valid, joint_masks)
     added: list[Transition] = []
     for a in range(M):
         check(cancel, "the skip search")
@@ -93,14 +97,22 @@ def find_skips(
         W = np.stack(W)  # (candidates, targets, taps)
         P = np.array([c[1] for c in found], dtype=np.int64)
         free = np.ones(len(found), dtype=bool)
-        for _ in range(tp.skips_per_motion):
+        kept = 0
+        while kept < tp.skips_per_motion:
             gain = (cur[None] - np.minimum(cur[None], W)).mean(axis=(1, 2))
             gain = np.where(free, gain, -np.inf)
             if not free.any() or gain.max() <= 1e-9:
                 break
             c = int(np.flatnonzero(gain >= gain.max() - 1e-12)[0])  # found is sorted by cost: ties go to the cheapest
             cost, p, q = found[c]
-            added.append(Transition(a, a, p, q, cost, aligns.get((p, q)), n=n, purpose="skip"))
+            t = Transition(a, a, p, q, cost, aligns.get((p, q)), n=n, purpose="skip")
+            sp = make_splice(a, joints[a], valid[a], t.from_frame, a, joints[a], valid[a], t.to_frame, n, params.splice.kind, t.alignment)
+            after = seam_jerk(joints[a], joints[a], sp, ref, mask)[1]
+            if not (np.isfinite(after) and after <= params.bridges.max_seam_jerk):  # a jump that shows: try the next best
+                free[c] = False
+                continue
+            added.append(t)
+            kept += 1
             cur = np.minimum(cur, W[c])
             free &= np.abs(P - p) >= sep
     return sorted(trans + added, key=lambda t: (t.source, t.target, t.p))

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numba
 import numpy as np
@@ -38,6 +39,8 @@ from kinegraph.motion.graph.distance import dist_motion
 from kinegraph.motion.graph.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
 from kinegraph.motion.graph.playback import Edge, PlaybackModel
+from kinegraph.motion.graph.quality import accel_reference, seam_jerk
+from kinegraph.motion.graph.splice import make_splice
 
 __all__ = ["Transition", "Query", "search_ranges", "motion_ranges", "find_transitions", "pair_search", "pair_candidates", "pair_cost", "in_loop"]
 
@@ -246,6 +249,20 @@ def _select_latency(cands, k: int, sep: int, F_a: int, loop_a: Loop | None, F_b:
     return [cands[c] for c in chosen]
 
 
+def _smooth_enough(a: int, b: int, joints, valid, mask, params: GraphParams, ref: float) -> Callable[[int, int], bool]:
+    """Whether the transition (p in a, q = to_frame - 1 in b) splices with a seam jerk of at most
+    ``bridges.max_seam_jerk`` (1.0: as smooth as the capture moves), for ``Query.accept``."""
+    A, B, n = joints[a], joints[b], params.splice.n
+
+    def accept(p: int, q: int) -> bool:
+        al = pair_alignment(A, valid[a], B, valid[b], params.window, mask, p, q, up_axis=params.align.up_axis)[1] if params.align.enabled else None
+        sp = make_splice(a, A, valid[a], p, b, B, valid[b], q + 1, n, params.splice.kind, al)
+        after = seam_jerk(A, B, sp, ref, mask)[1]
+        return bool(np.isfinite(after) and after <= params.bridges.max_seam_jerk)
+
+    return accept
+
+
 def _tap_frames(F: int, loop: Loop | None, leave: tuple[int, int], land: tuple[int, int], n_loop: int) -> list[tuple[int, int]]:
     """The source's tap moments as the playback model has them: one pass of its loop, or (no
     loop) the frames from its first landing to its last exit."""
@@ -275,6 +292,13 @@ class Query:
         is at most ``max_cost_per_joint`` (the pose held from p to q). Inside a held pose
         DistMotion grows smoothly away from the diagonal and has no local minimum there, so
         without these a skip could not jump over a hold.
+    early : bool
+        Also keep, for each local minimum (p, q), the earliest source frame p' of the unbroken run
+        p', p' + 1, ..., p whose DistMotion to q stays at most ``max_cost_per_joint``: the first
+        moment the source comes close enough to q on its way into the best match (a body settling
+        into the rest stance at the end of a take). Latency selection may prefer it: it leaves
+        sooner, at a cost still under the threshold. With ``accept`` (p, q) -> bool, the earliest
+        accepted frame of the run (find_transitions: whose splice is smooth enough).
     """
 
     n: int
@@ -283,6 +307,8 @@ class Query:
     cols: tuple[int, int]
     min_cost_per_joint: float = -math.inf
     holds: bool = False
+    early: bool = False
+    accept: Callable[[int, int], bool] | None = None
 
 
 def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_used, queries: list[Query]
@@ -344,6 +370,9 @@ def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_u
                     pairs = [(ii_, jj[ii_]) for ii_ in ii]
                 else:
                     pairs = list(zip(*np.nonzero(ok)))
+                if qu.early:
+                    acc = None if qu.accept is None else (lambda i, j, _a=qu.accept: _a(g0 + i, h0 + j))
+                    pairs = pairs + _run_starts(D, pairs, max_cost, rsel, acc)
                 if qu.holds:
                     pairs = pairs + _hold_ends(D, ri, ci, max_cost, rsel, csel)
                 cands, aligns = out[k]
@@ -352,6 +381,26 @@ def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_u
                     cands.append((float(D[i, j]), p, q))
                     if params.align.enabled and (p, q) not in aligns:
                         aligns[(p, q)] = pair_alignment(A, va, B, vb, N, mask, p, q, up_axis=params.align.up_axis)[1]
+    return out
+
+
+def _run_starts(D: np.ndarray, pairs, max_cost: float, rsel: np.ndarray, accept=None) -> list[tuple[int, int]]:
+    """Block indices (i', j) of the earliest rows of the runs into the minima ``pairs``
+    (``Query.early``): for each (i, j), the least i' <= i with rows i'..i all selected and
+    DistMotion(row, j) at most max_cost (a run cut by the block's edge starts there), moved
+    later while ``accept(i', j)`` refuses it; none where i' = i."""
+    out = []
+    seen = set()
+    for i, j in pairs:
+        i, j = int(i), int(j)
+        s = i
+        while s > 0 and rsel[s - 1] and D[s - 1, j] <= max_cost:
+            s -= 1
+        while s < i and accept is not None and not accept(s, j):
+            s += 1
+        if s < i and (s, j) not in seen:
+            seen.add((s, j))
+            out.append((s, j))
     return out
 
 
@@ -427,6 +476,7 @@ def find_transitions(
     out: list[Transition] = []
     ranges = motion_ranges(joints, valid, loops, joint_masks, params, n)
     pairs = [(a, b) for a in range(M) for b in range(M) if a != b]
+    ref = accel_reference(joints, valid, joint_masks) if tp.early_exits else None
     for k, (a, b) in enumerate(pairs):
         check(cancel, "the transition search")
         A, B = joints[a], joints[b]
@@ -438,7 +488,8 @@ def find_transitions(
         land = ranges[b][1]
         cols = (max(land[0] - 1, 0), min(land[1] - 1, len(B) - 2))  # q = to_frame - 1
         cands, aligns = pair_search(A, valid[a], candidate[a], B, valid[b], candidate[b], rows, cols, params, mask, J_used,
-                                    [Query(n, tp.max_cost_per_joint, rows, cols)])[0]
+                                    [Query(n, tp.max_cost_per_joint, rows, cols, early=tp.early_exits,
+                                           accept=_smooth_enough(a, b, joints, valid, mask, params, ref) if tp.early_exits else None)])[0]
         if tp.select == "latency":
             taps = _tap_frames(len(A), loops[a], ranges[a][0], ranges[a][1], n)
             chosen = _select_latency(cands, tp.max_per_pair, sep, len(A), loops[a], len(B), loops[b], n, n, taps)

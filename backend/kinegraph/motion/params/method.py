@@ -86,6 +86,10 @@ class TransitionParams:
     #: frames after it whose DistMotion to p stays under ``max_cost_per_joint`` (a hold has no local
     #: minimum away from the diagonal; docs/method.md "Skips"; paper: False)
     skip_holds: bool = False
+    #: also offer, for each best-matching pair, the earliest source frame of the unbroken run into it
+    #: still under ``max_cost_per_joint`` (the first moment a settling body is close enough), for
+    #: ``select="latency"`` to choose (docs/method.md "Early exits"; paper: False)
+    early_exits: bool = False
 
 
 @dataclass(frozen=True)

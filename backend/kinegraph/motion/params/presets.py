@@ -56,6 +56,7 @@ def _default() -> GraphParams:
             skips_per_motion=4,
             skip_min_gap_s=0.5,
             skip_holds=True,
+            early_exits=True,
         ),
         bridges=BridgeParams(enabled=True, blend_s=0.5, latency_median_s=1.0, latency_worst_s=4.0),
         splice=SpliceParams(n=2, kind="cubic"),

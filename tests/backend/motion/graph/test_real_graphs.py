@@ -174,6 +174,25 @@ def test_kindergator_skips_over_held_poses_shorten_the_waits(p565):
           f"holds, {with_['latency_median_s']:.2f} / {with_['latency_worst_s']:.2f} s with them")
 
 
+def test_kindergator_early_exits_shorten_the_waits_and_every_junction_stays_smooth(p565):
+    """Early exits (transitions.early_exits, on by default) leave at the first frame of the run into
+    a best match: p565's median switch latency goes down, every transition stays under the
+    threshold or is a marked bridge, and every junction (skips and early exits included) splices
+    with a seam jerk of at most 1.0. A seam limit nothing meets keeps no skip."""
+    r = build_graph(p565, preset("default"))
+    without = build_graph(p565, with_overrides(preset("default"), {"transitions.early_exits": "false"})).quality
+    assert r.quality["latency_median_s"] < without["latency_median_s"]
+    assert r.quality["reachability"] == 1.0
+    assert r.quality["seam_jerk"]["after_max"] <= 1.0
+    thr = r.params.transitions.max_cost_per_joint
+    for t in r.transitions:
+        J = int(np.count_nonzero(r.joint_masks[t.source] & r.joint_masks[t.target]))
+        assert t.synthesized or t.cost / J <= thr + 1e-9
+    strict = build_graph(p565, with_overrides(preset("default"), {"bridges.max_seam_jerk": "0.01"}))
+    assert not [t for t in strict.transitions if t.source == t.target], "no skip splices that smoothly"
+    print(f"\np565 latency median: {without['latency_median_s']:.2f} s without early exits, {r.quality['latency_median_s']:.2f} s with them")
+
+
 def test_kindergator_transitions_connect_the_exercises(graphs):
     plain, aligned = graphs
     for r in graphs:

@@ -62,3 +62,44 @@ def test_the_far_end_of_each_hold_is_a_candidate_and_matches_the_reference():
     ends_aligned = {p: q for _, p, q in found_aligned if q - p >= 15}
     assert set(range(60, 101)) <= set(ends_aligned)
     assert all(abs(ends_aligned[p] - ends[p]) <= 3 for p in range(60, 101))
+
+
+def _settling(seed=5):
+    """A (120 frames) moves from one pose into a rest pose over frames 40-79 and stands still after;
+    B (60 frames) stands in that rest pose throughout."""
+    rng = np.random.default_rng(seed)
+    rest = rng.normal(0.0, 0.3, (20, 3))
+    away = rest + rng.normal(0.0, 0.3, (20, 3))
+    A = np.empty((120, 20, 3))
+    A[:40] = away
+    for f in range(40, 80):
+        A[f] = away + (rest - away) * (f - 39) / 40
+    A[80:] = rest
+    B = np.repeat(rest[None], 60, axis=0)
+    return A.astype(np.float32), B.astype(np.float32)
+
+
+def test_early_exits_leave_at_the_start_of_the_run_into_the_best_match():
+    A, B = _settling()
+    P = with_overrides(preset("default"), {"align.enabled": "false"})
+    va, vb = np.ones(len(A), bool), np.ones(len(B), bool)
+    mask = np.ones(20, bool)
+    rows, cols = (20, 112), (10, 50)
+    thr = P.transitions.max_cost_per_joint
+    D = dist_motion_reference(A, None, B, None, P.window) / 20
+
+    def search(**kw):
+        qu = Query(P.splice.n, thr, rows, cols, **kw)
+        (found, _), = pair_search(A, va, va, B, vb, vb, rows, cols, P, mask, 20, [qu])
+        return {(p, q) for _, p, q in found}
+
+    minima = search()
+    early = search(early=True) - minima
+    assert minima and early, "the settled rest matches, and the body comes close enough before it settles"
+    for p, q in early:
+        assert D[p, q] <= thr < D[p - 1, q], "the first frame of the run under the threshold"
+        assert any(q == q2 and p < p2 and (D[p:p2 + 1, q] <= thr).all() for p2, q2 in minima), "leading into a best match"
+        assert 60 <= p < 80, "while the body is still settling"
+    # a refused frame moves the exit later, to the first frame accepted
+    later = search(early=True, accept=lambda p, q: p >= 75) - minima
+    assert later and all(p == 75 for p, _ in later)
