@@ -15,19 +15,18 @@ def _at_60_fps(m):
     return m.replace(fps=60.0, timestamps_us=np.round(np.arange(m.n_frames) * 1e6 / 60.0).astype(np.int64))
 
 
-def test_an_edited_version_of_resampled_motions_keeps_its_clouds(sqlite_client):
-    client = sqlite_client
+def _build_resampled(client, name):
+    """Two 60 fps takes with clouds built into an animation at 30 fps: (the takes, the animation, its graph.json)."""
     takes = [_at_60_fps(swing(300, period=80.0, seed=i, cloud=True, name=f"take {i}")) for i in range(2)]
     ids = [upload_motion(client, m, f"t{i}.npz")["id"] for i, m in enumerate(takes)]
-    anim = client.post("/api/v1/animations", json={"name": "resampled", "motion_ids": ids, "preset": "default"},
-                       headers=auth()).json()
+    anim = client.post("/api/v1/animations", json={"name": name, "motion_ids": ids, "preset": "default"}, headers=auth()).json()
     job = client.post(f"/api/v1/animations/{anim['id']}/build", headers=auth()).json()
     assert client.get(f"/api/v1/jobs/{job['id']}", headers=auth()).json()["status"] == "succeeded"
-    built = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
-    assert built["fps"] == 30 and [m["frames"] for m in built["motions"]] == [150, 150]  # resampled
-    n_splices = len(built["splices"]["items"])
-    assert built["clouds"]["splices"] == list(range(n_splices)) and n_splices > 0
-    m1 = built["motions"][0]
+    return takes, anim, client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
+
+
+def _move_loop_start(client, anim, m1):
+    """The edit job moving motion m1's loop start 2 frames later: (the new loop, the edited graph.json)."""
     assert m1["loop"] is not None
     new_loop = {"start": m1["loop"]["start"] + 2, "end": m1["loop"]["end"]}
     r = client.post(f"/api/v1/animations/{anim['id']}/edits", json={"loops": {m1["id"]: new_loop}}, headers=auth())
@@ -35,6 +34,17 @@ def test_an_edited_version_of_resampled_motions_keeps_its_clouds(sqlite_client):
     assert client.get(f"/api/v1/jobs/{r.json()['id']}", headers=auth()).json()["status"] == "succeeded"
     edited = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
     assert edited["motions"][0]["loop"]["start"] == new_loop["start"]
+    return new_loop, edited
+
+
+def test_an_edited_version_of_resampled_motions_keeps_its_clouds(sqlite_client):
+    client = sqlite_client
+    takes, anim, built = _build_resampled(client, "resampled")
+    assert built["fps"] == 30 and [m["frames"] for m in built["motions"]] == [150, 150]  # resampled
+    n_splices = len(built["splices"]["items"])
+    assert built["clouds"]["splices"] == list(range(n_splices)) and n_splices > 0
+    m1 = built["motions"][0]
+    new_loop, edited = _move_loop_start(client, anim, m1)
     # every splice still has its deformed clouds (the changed one deformed anew), the repair figures stay
     assert "clouds" in edited, "the edited version lost its clouds"
     assert edited["clouds"]["splices"] == list(range(len(edited["splices"]["items"])))
@@ -66,12 +76,7 @@ def test_a_version_stored_in_the_earlier_layout_still_serves_and_edits(sqlite_cl
     from kinegraph.motion.result import GraphResult
 
     client = sqlite_client
-    takes = [_at_60_fps(swing(300, period=80.0, seed=i, cloud=True, name=f"take {i}")) for i in range(2)]
-    ids = [upload_motion(client, m, f"t{i}.npz")["id"] for i, m in enumerate(takes)]
-    anim = client.post("/api/v1/animations", json={"name": "old", "motion_ids": ids, "preset": "default"}, headers=auth()).json()
-    job = client.post(f"/api/v1/animations/{anim['id']}/build", headers=auth()).json()
-    assert client.get(f"/api/v1/jobs/{job['id']}", headers=auth()).json()["status"] == "succeeded"
-    built = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
+    _, anim, built = _build_resampled(client, "old")
     blobs = client.app.state.blobs
     with client.app.state.session_factory() as s:
         prefix = s.get(GraphVersion, s.get(Animation, anim["id"]).current_version_id).blob_prefix
@@ -88,13 +93,7 @@ def test_a_version_stored_in_the_earlier_layout_still_serves_and_edits(sqlite_cl
     assert r.status_code == 200, r.text
     assert r.json()["frames_a"] == 150 and r.json()["min"] is not None
 
-    m1 = built["motions"][0]
-    new_loop = {"start": m1["loop"]["start"] + 2, "end": m1["loop"]["end"]}
-    r = client.post(f"/api/v1/animations/{anim['id']}/edits", json={"loops": {m1["id"]: new_loop}}, headers=auth())
-    assert r.status_code == 202, r.text
-    assert client.get(f"/api/v1/jobs/{r.json()['id']}", headers=auth()).json()["status"] == "succeeded"
-    edited = client.get(f"/api/v1/animations/{anim['id']}/graph", headers=auth()).json()
-    assert edited["motions"][0]["loop"]["start"] == new_loop["start"]
+    _, edited = _move_loop_start(client, anim, built["motions"][0])
     assert edited["clouds"]["splices"] == list(range(len(edited["splices"]["items"])))
     assert edited["quality"]["clouds"]["shape_gap_after"]["count"] == len(edited["splices"]["items"])
     # the earlier layout kept only the repair summary, no per-frame figures: the edit cannot carry them

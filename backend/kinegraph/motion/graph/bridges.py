@@ -38,9 +38,8 @@ from kinegraph.motion.graph.distance import dist_motion
 from kinegraph.motion.graph.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
 from kinegraph.motion.graph.playback import model_of
-from kinegraph.motion.graph.quality import accel_reference, seam_jerk
-from kinegraph.motion.graph.splice import make_splice
-from kinegraph.motion.graph.transitions import Query, Transition, motion_ranges, pair_search
+from kinegraph.motion.graph.quality import accel_reference
+from kinegraph.motion.graph.transitions import Query, Transition, motion_ranges, pair_search, seam_after, seam_ok
 
 #: Candidates per loop (the best by the wait they save) tried on the graph's figures in each round
 #: of ``add_shortcuts``. 2 rather than 1: the second best often helps more pairs onward (on four
@@ -189,24 +188,12 @@ def _smoothest(cands: list[Transition], joints, valid, masks, params: GraphParam
     splicing is at most ``bridges.max_seam_jerk``, else the one of least seam jerk."""
     best, best_j = None, np.inf
     for t in cands:
-        n = t.half_width(params.splice.n)
-        sp = make_splice(t.source, joints[t.source], valid[t.source], t.from_frame, t.target, joints[t.target], valid[t.target],
-                         t.to_frame, n, params.splice.kind, t.alignment)
-        _, after = seam_jerk(joints[t.source], joints[t.target], sp, ref, masks[t.source] & masks[t.target])
-        after = after if np.isfinite(after) else np.inf
+        after = seam_after(t, joints, valid, masks, params, ref)
         if after <= params.bridges.max_seam_jerk:
             return t
         if after < best_j:
             best, best_j = t, after
     return best
-
-
-def _seam_ok(t: Transition, joints, valid, masks, params: GraphParams, ref: float) -> bool:
-    n = t.half_width(params.splice.n)
-    sp = make_splice(t.source, joints[t.source], valid[t.source], t.from_frame, t.target, joints[t.target], valid[t.target],
-                     t.to_frame, n, params.splice.kind, t.alignment)
-    _, after = seam_jerk(joints[t.source], joints[t.target], sp, ref, masks[t.source] & masks[t.target])
-    return bool(np.isfinite(after) and after <= params.bridges.max_seam_jerk)
 
 
 def add_bridges(
@@ -357,7 +344,7 @@ def add_shortcuts(
                         break
             out = [Transition(a, c, p, q, cost, aligns.get((p, q)), n=n_b, synthesized=True, purpose="shortcut") for cost, p, q in kept]
             # a shortcut is optional: only those whose splice is as smooth as asked
-            out = [t for t in out if _seam_ok(t, joints, valid, joint_masks, params, ref)]
+            out = [t for t in out if seam_ok(t, joints, valid, joint_masks, params, ref)]
         shortlist[(a, c)] = out
         return out
 

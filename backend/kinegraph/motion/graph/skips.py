@@ -12,9 +12,8 @@ import numpy as np
 from kinegraph.motion.cancel import check
 from kinegraph.motion.graph.loops import Loop
 from kinegraph.motion.graph.playback import Edge, model_of
-from kinegraph.motion.graph.quality import accel_reference, seam_jerk
-from kinegraph.motion.graph.splice import make_splice
-from kinegraph.motion.graph.transitions import Query, Transition, motion_ranges, pair_search
+from kinegraph.motion.graph.quality import accel_reference
+from kinegraph.motion.graph.transitions import Query, Transition, motion_ranges, pair_search, seam_ok
 from kinegraph.motion.params import GraphParams
 
 __all__ = ["find_skips", "drop_idle_skips"]
@@ -106,9 +105,7 @@ def find_skips(
             c = int(np.flatnonzero(gain >= gain.max() - 1e-12)[0])  # found is sorted by cost: ties go to the cheapest
             cost, p, q = found[c]
             t = Transition(a, a, p, q, cost, aligns.get((p, q)), n=n, purpose="skip")
-            sp = make_splice(a, joints[a], valid[a], t.from_frame, a, joints[a], valid[a], t.to_frame, n, params.splice.kind, t.alignment)
-            after = seam_jerk(joints[a], joints[a], sp, ref, mask)[1]
-            if not (np.isfinite(after) and after <= params.bridges.max_seam_jerk):  # a jump that shows: try the next best
+            if not seam_ok(t, joints, valid, joint_masks, params, ref):  # a jump that shows: try the next best
                 free[c] = False
                 continue
             added.append(t)

@@ -42,7 +42,7 @@ from kinegraph.motion.graph.playback import Edge, PlaybackModel
 from kinegraph.motion.graph.quality import accel_reference, seam_jerk
 from kinegraph.motion.graph.splice import make_splice
 
-__all__ = ["Transition", "Query", "search_ranges", "motion_ranges", "find_transitions", "pair_search", "pair_candidates", "pair_cost", "in_loop"]
+__all__ = ["Transition", "Query", "search_ranges", "motion_ranges", "find_transitions", "pair_search", "pair_candidates", "pair_cost", "in_loop", "seam_after", "seam_ok"]
 
 #: Side of the square blocks of the all-frames search, frames.
 _BLOCK = 2048
@@ -249,16 +249,30 @@ def _select_latency(cands, k: int, sep: int, F_a: int, loop_a: Loop | None, F_b:
     return [cands[c] for c in chosen]
 
 
-def _smooth_enough(a: int, b: int, joints, valid, mask, params: GraphParams, ref: float) -> Callable[[int, int], bool]:
-    """Whether the transition (p in a, q = to_frame - 1 in b) splices with a seam jerk of at most
-    ``bridges.max_seam_jerk`` (1.0: as smooth as the capture moves), for ``Query.accept``."""
-    A, B, n = joints[a], joints[b], params.splice.n
+def seam_after(t: Transition, joints, valid, masks, params: GraphParams, ref: float) -> float:
+    """Seam jerk after splicing of transition ``t`` (its own half-width and floor transform;
+    ``quality.seam_jerk`` against the capture's reference ``ref``), inf where it is undefined."""
+    sp = make_splice(t.source, joints[t.source], valid[t.source], t.from_frame, t.target, joints[t.target], valid[t.target],
+                     t.to_frame, t.half_width(params.splice.n), params.splice.kind, t.alignment)
+    after = seam_jerk(joints[t.source], joints[t.target], sp, ref, masks[t.source] & masks[t.target])[1]
+    return float(after) if np.isfinite(after) else math.inf
+
+
+def seam_ok(t: Transition, joints, valid, masks, params: GraphParams, ref: float) -> bool:
+    """Whether ``t`` splices with a seam jerk of at most ``bridges.max_seam_jerk`` (1.0: as smooth
+    as the capture moves): the limit bridges, skips and early exits are held to."""
+    return seam_after(t, joints, valid, masks, params, ref) <= params.bridges.max_seam_jerk
+
+
+def _smooth_enough(a: int, b: int, joints, valid, masks, params: GraphParams, ref: float) -> Callable[[int, int], bool]:
+    """``Query.accept`` for early exits from a to b: the pair (p, q = to_frame - 1) passes
+    ``seam_ok`` with its own floor transform."""
+    mask = masks[a] & masks[b]
 
     def accept(p: int, q: int) -> bool:
-        al = pair_alignment(A, valid[a], B, valid[b], params.window, mask, p, q, up_axis=params.align.up_axis)[1] if params.align.enabled else None
-        sp = make_splice(a, A, valid[a], p, b, B, valid[b], q + 1, n, params.splice.kind, al)
-        after = seam_jerk(A, B, sp, ref, mask)[1]
-        return bool(np.isfinite(after) and after <= params.bridges.max_seam_jerk)
+        al = pair_alignment(joints[a], valid[a], joints[b], valid[b], params.window, mask, p, q, up_axis=params.align.up_axis)[1] \
+            if params.align.enabled else None
+        return seam_ok(Transition(a, b, p, q, 0.0, al, n=params.splice.n), joints, valid, masks, params, ref)
 
     return accept
 
@@ -489,7 +503,7 @@ def find_transitions(
         cols = (max(land[0] - 1, 0), min(land[1] - 1, len(B) - 2))  # q = to_frame - 1
         cands, aligns = pair_search(A, valid[a], candidate[a], B, valid[b], candidate[b], rows, cols, params, mask, J_used,
                                     [Query(n, tp.max_cost_per_joint, rows, cols, early=tp.early_exits,
-                                           accept=_smooth_enough(a, b, joints, valid, mask, params, ref) if tp.early_exits else None)])[0]
+                                           accept=_smooth_enough(a, b, joints, valid, joint_masks, params, ref) if tp.early_exits else None)])[0]
         if tp.select == "latency":
             taps = _tap_frames(len(A), loops[a], ranges[a][0], ranges[a][1], n)
             chosen = _select_latency(cands, tp.max_per_pair, sep, len(A), loops[a], len(B), loops[b], n, n, taps)

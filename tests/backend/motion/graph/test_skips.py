@@ -9,6 +9,11 @@ from kinegraph.motion.graph.transitions import Query, pair_search
 from kinegraph.motion.params import preset, with_overrides
 
 
+def _ramp(a, b, frames):
+    """(frames, J, 3): from pose a towards pose b in equal steps, reaching b at the last frame."""
+    return a + (b - a) * (np.arange(1, frames + 1) / frames)[:, None, None]
+
+
 def _held_pose(seed=3):
     """20 joints: a rest pose (frames 0-29), a move to another pose (30-59), that pose held with a
     slow sway of 1 mm a frame (60-119), a move back (120-149) and rest (150-179)."""
@@ -17,14 +22,12 @@ def _held_pose(seed=3):
     held = rest + rng.normal(0.0, 0.25, (20, 3))
     X = np.empty((180, 20, 3))
     X[:30] = rest
-    for f in range(30, 60):
-        X[f] = rest + (held - rest) * (f - 29) / 30
+    X[30:60] = _ramp(rest, held, 30)
     sway = np.zeros(3)
     for f in range(60, 120):
         sway[0] += 0.001
         X[f] = held + sway
-    for f in range(120, 150):
-        X[f] = X[119] + (rest - X[119]) * (f - 119) / 30
+    X[120:150] = _ramp(X[119], rest, 30)
     X[150:] = rest
     return X.astype(np.float32)
 
@@ -72,8 +75,7 @@ def _settling(seed=5):
     away = rest + rng.normal(0.0, 0.3, (20, 3))
     A = np.empty((120, 20, 3))
     A[:40] = away
-    for f in range(40, 80):
-        A[f] = away + (rest - away) * (f - 39) / 40
+    A[40:80] = _ramp(away, rest, 40)
     A[80:] = rest
     B = np.repeat(rest[None], 60, axis=0)
     return A.astype(np.float32), B.astype(np.float32)
