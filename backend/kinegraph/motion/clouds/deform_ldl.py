@@ -2,12 +2,25 @@
 
 The normal equations are symmetric positive definite (Gauss-Newton with Levenberg damping) and
 small (12 unknowns a node, about 100 nodes), with the same pattern in every iteration of a
-frame: the nodes are ordered once by minimum degree on the node graph, the pattern of the
-factor is found once, and each iteration only refactors the numbers (L D L^T, no pivoting, as
-SuperLU ran with a symmetric ordering). SuperLU spent
-most of its 10-25 ms a solve on set-up that is the same every time; this takes about 1 ms.
+frame. Every entry couples two nodes, so the matrix is stored and factored in dense 12 x 12
+node blocks:
 
-``SPDSolver`` is the entry; the rest are its numba kernels (Davis's up-looking LDL).
+* once a frame, the nodes are ordered by minimum degree on the node graph; the elimination
+  that finds the order also gives, for each node, the later nodes its column of the factor
+  reaches (the block pattern of L, fill included);
+* each iteration copies A_lin's blocks, adds the per-node E_rot blocks and the damping
+  ((A_lin + blocks) + lam I, the order scipy.sparse summed them in), and factors
+  L D L^T without pivoting, block column by block column (right-looking: a dense L D L^T of
+  the diagonal block, triangular solves for the blocks below it, and the 12 x 12 products
+  that update the blocks they reach).
+
+The factor is the unpivoted L D L^T of the same matrix in the same order as the scalar
+up-looking factorisation this replaced (that factor is unique), so the solution is the same to
+rounding; the work is in dense 12 x 12 loops the compiler vectorises instead of a scalar
+sparse loop with an index read per multiply (paper-4's frames: 0.4 instead of 1.6 ms a
+factorisation). SuperLU, before both, spent most of its 10-25 ms a solve on set-up.
+
+``SPDSolver`` is the entry; the rest are its numba kernels.
 """
 
 from __future__ import annotations
@@ -16,9 +29,18 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 
+#: unknowns a node (9 entries of R, 3 of t); the kernels are compiled for this size
+BLOCK = 12
+
+
 @numba.njit(cache=True, nogil=True)
-def _min_degree_nodes(adj):
-    """Minimum-degree elimination order of a graph given as a dense (N, N) bool adjacency."""
+def _min_degree_fill(adj):
+    """Minimum-degree elimination of a graph given as a dense (N, N) bool adjacency.
+
+    Returns the order (node eliminated at each step) and ``reach`` (N, N) bool over steps:
+    ``reach[s, u]`` when the factor's column of step s has a block in row step u > s (the
+    alive neighbours of the node when it is eliminated, fill included).
+    """
     N = adj.shape[0]
     a = adj.copy()
     for i in range(N):
@@ -28,6 +50,7 @@ def _min_degree_nodes(adj):
     for i in range(N):
         deg[i] = a[i].sum()
     order = np.empty(N, dtype=np.int64)
+    nbrs = np.zeros((N, N), dtype=np.bool_)  # by node: alive neighbours when eliminated
     nb = np.empty(N, dtype=np.int64)
     for step in range(N):
         best = -1
@@ -41,6 +64,7 @@ def _min_degree_nodes(adj):
             if alive[j] and a[best, j]:
                 nb[c] = j
                 c += 1
+                nbrs[best, j] = True
         for u in range(c):
             i = nb[u]
             a[i, best] = False
@@ -53,206 +77,224 @@ def _min_degree_nodes(adj):
                 if a[i, j]:
                     d += 1
             deg[i] = d
-    return order
+    step_of = np.empty(N, dtype=np.int64)
+    for s in range(N):
+        step_of[order[s]] = s
+    reach = np.zeros((N, N), dtype=np.bool_)
+    for s in range(N):
+        node = order[s]
+        for j in range(N):
+            if nbrs[node, j]:
+                reach[s, step_of[j]] = True
+    return order, reach
 
 
 @numba.njit(cache=True, nogil=True)
-def _ldl_symbolic(Ap, Ai, n):
-    """Elimination tree and column pointers of the strictly lower L of the symmetric CSC
-    pattern (Ap, Ai)."""
-    parent = np.full(n, -1, dtype=np.int64)
-    ancestor = np.full(n, -1, dtype=np.int64)
-    for k in range(n):
-        for p in range(Ap[k], Ap[k + 1]):
-            i = Ai[p]
-            while i != -1 and i < k:
-                nxt = ancestor[i]
-                ancestor[i] = k
-                if nxt == -1:
-                    parent[i] = k
-                i = nxt
-    counts = np.zeros(n, dtype=np.int64)
-    mark = np.full(n, -1, dtype=np.int64)
-    for k in range(n):
-        mark[k] = k
-        for p in range(Ap[k], Ap[k + 1]):
-            i = Ai[p]
-            while i < k and mark[i] != k:
-                counts[i] += 1  # L[k, i] is a nonzero
-                mark[i] = k
-                i = parent[i]
-    Lp = np.zeros(n + 1, dtype=np.int64)
-    for k in range(n):
-        Lp[k + 1] = Lp[k] + counts[k]
-    return parent, Lp
+def _block_layout(reach):
+    """Block slots of the factor: ``slot[r, c]`` (r >= c, in steps) is the index of block (r, c)
+    or -1; diagonal blocks first (slot[s, s] = s). Also each column's rows below the diagonal
+    (CSR: ``cp``, ``ci``, ascending)."""
+    N = reach.shape[0]
+    slot = np.full((N, N), -1, dtype=np.int64)
+    for s in range(N):
+        slot[s, s] = s
+    cp = np.zeros(N + 1, dtype=np.int64)
+    for c in range(N):
+        cp[c + 1] = cp[c]
+        for r in range(c + 1, N):
+            if reach[c, r]:
+                cp[c + 1] += 1
+    ci = np.empty(cp[N], dtype=np.int64)
+    w = 0
+    for c in range(N):
+        for r in range(c + 1, N):
+            if reach[c, r]:
+                ci[w] = r
+                slot[r, c] = N + w
+                w += 1
+    return slot, cp, ci
 
 
 @numba.njit(cache=True, nogil=True)
-def _ldl_numeric(Ap, Ai, Ax, n, parent, Lp):
-    """Up-looking L D L^T without pivoting (Davis, LDL): unit L (CSC, strictly lower) and D.
-    Returns (Li, Lx, D, ok); ok is False when a pivot is exactly 0 (a singular matrix)."""
-    nz = Lp[n]
-    Li = np.empty(nz, dtype=np.int64)
-    Lx = np.empty(nz, dtype=np.float64)
-    D = np.empty(n, dtype=np.float64)
-    c = Lp[:n].copy()
-    y = np.zeros(n, dtype=np.float64)
-    s = np.empty(n, dtype=np.int64)
-    mark = np.full(n, -1, dtype=np.int64)
-    for k in range(n):
-        # pattern of row k of L: the etree paths from the entries of A[:k, k], in topological order
-        top = n
-        mark[k] = k
-        for p in range(Ap[k], Ap[k + 1]):
-            i = Ai[p]
-            if i > k:
-                continue
-            y[i] += Ax[p]
-            ln = 0
-            while mark[i] != k:
-                s[ln] = i
-                ln += 1
-                mark[i] = k
-                i = parent[i]
-            while ln > 0:
-                top -= 1
-                ln -= 1
-                s[top] = s[ln]
-        d = y[k]
-        y[k] = 0.0
-        for t in range(top, n):
-            i = s[t]
-            yi = y[i]
-            y[i] = 0.0
-            for p in range(Lp[i], c[i]):
-                y[Li[p]] -= Lx[p] * yi
-            lki = yi / D[i]
-            d -= lki * yi
-            Li[c[i]] = k
-            Lx[c[i]] = lki
-            c[i] += 1
-        if d == 0.0:
-            return Li, Lx, D, False
-        D[k] = d
-    return Li, Lx, D, True
+def _scatter_lin(indptr, indices, data, step_of, slot, nblocks):
+    """A_lin (CSR, original unknown order) into the lower blocks (in steps) of the factor's
+    layout; a diagonal block is stored whole (both triangles)."""
+    B = BLOCK
+    out = np.zeros((nblocks, B, B), dtype=np.float64)
+    n = indptr.shape[0] - 1
+    for r in range(n):
+        sr = step_of[r // B]
+        for p in range(indptr[r], indptr[r + 1]):
+            c = indices[p]
+            sc = step_of[c // B]
+            if sr > sc:
+                out[slot[sr, sc], r % B, c % B] = data[p]
+            elif sr == sc:
+                out[sr, r % B, c % B] = data[p]
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _ldl_solve(Lp, Li, Lx, D, n, b):
-    """x with L D L^T x = b."""
+def _factor(V, N, cp, ci, slot):
+    """In place: V's lower blocks become unit L (diagonal blocks: unit lower L below their
+    diagonal) and D. Returns (D (N * 12,), ok); ok is False when a pivot is exactly 0."""
+    B = BLOCK
+    D = np.empty(N * B, dtype=np.float64)
+    maxr = 0
+    for c in range(N):
+        maxr = max(maxr, cp[c + 1] - cp[c])
+    Y = np.empty((maxr, B, B), dtype=np.float64)  # Y_i = L_ic D_c of the column's blocks
+    Lt = np.empty((B, B), dtype=np.float64)
+    for c in range(N):
+        F = V[c]
+        # dense L D L^T of the diagonal block (lower triangle read), no pivoting
+        for j in range(B):
+            d = F[j, j]
+            for k in range(j):
+                d -= F[j, k] * F[j, k] * D[c * B + k]
+            if d == 0.0:
+                return D, False
+            D[c * B + j] = d
+            for i in range(j + 1, B):
+                s = F[i, j]
+                for k in range(j):
+                    s -= F[i, k] * F[j, k] * D[c * B + k]
+                F[i, j] = s / d
+        # blocks below: L_ic = W Lcc^-T Dc^-1, W the updated block (rows of node i, columns of c)
+        r0, r1 = cp[c], cp[c + 1]
+        for t in range(r0, r1):
+            W = V[slot[ci[t], c]]
+            Yt = Y[t - r0]
+            for row in range(B):
+                for j in range(B):
+                    s = W[row, j]
+                    for k in range(j):
+                        s -= Yt[row, k] * F[j, k]
+                    Yt[row, j] = s
+                for j in range(B):
+                    W[row, j] = Yt[row, j] / D[c * B + j]
+        # update the blocks the column reaches: A_ab -= L_ac D_c L_bc^T = Y_a L_bc^T (L_bc
+        # transposed first, so the innermost loop runs along contiguous rows and vectorises)
+        for tb in range(r0, r1):
+            b = ci[tb]
+            Lb = V[slot[b, c]]
+            for k in range(B):
+                for col in range(B):
+                    Lt[k, col] = Lb[col, k]
+            for ta in range(tb, r1):
+                a = ci[ta]
+                Ya = Y[ta - r0]
+                T = V[slot[a, b]]
+                for row in range(B):
+                    for k in range(B):
+                        y = Ya[row, k]
+                        for col in range(B):
+                            T[row, col] -= y * Lt[k, col]
+    return D, True
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve(V, D, N, cp, ci, slot, b):
+    """x with L D L^T x = b (all in steps' order)."""
+    B = BLOCK
     x = b.copy()
-    for j in range(n):
-        for p in range(Lp[j], Lp[j + 1]):
-            x[Li[p]] -= Lx[p] * x[j]
-    for j in range(n):
-        x[j] /= D[j]
-    for j in range(n - 1, -1, -1):
-        for p in range(Lp[j], Lp[j + 1]):
-            x[j] -= Lx[p] * x[Li[p]]
+    for c in range(N):  # L z = b
+        F = V[c]
+        o = c * B
+        for j in range(B):
+            for i in range(j + 1, B):
+                x[o + i] -= F[i, j] * x[o + j]
+        for t in range(cp[c], cp[c + 1]):
+            r = ci[t]
+            L = V[slot[r, c]]
+            for i in range(B):
+                s = 0.0
+                for j in range(B):
+                    s += L[i, j] * x[o + j]
+                x[r * B + i] -= s
+    for i in range(N * B):
+        x[i] /= D[i]
+    for c in range(N - 1, -1, -1):  # L^T x = z
+        o = c * B
+        for t in range(cp[c], cp[c + 1]):
+            r = ci[t]
+            L = V[slot[r, c]]
+            for j in range(B):
+                s = 0.0
+                for i in range(B):
+                    s += L[i, j] * x[r * B + i]
+                x[o + j] -= s
+        F = V[c]
+        for j in range(B - 1, -1, -1):
+            s = 0.0
+            for i in range(j + 1, B):
+                s += F[i, j] * x[o + i]
+            x[o + j] -= s
     return x
 
 
 @numba.njit(cache=True, nogil=True)
 def _node_graph(indptr, indices, n, block):
-    """(N, N) bool: nodes coupled by an entry of the CSC pattern (indptr, indices)."""
+    """(N, N) bool: nodes coupled by an entry of the pattern (indptr, indices)."""
     N = n // block
     adj = np.zeros((N, N), dtype=np.bool_)
-    for c in range(n):
-        for p in range(indptr[c], indptr[c + 1]):
-            adj[indices[p] // block, c // block] = True
+    for r in range(n):
+        for p in range(indptr[r], indptr[r + 1]):
+            adj[r // block, indices[p] // block] = True
     return adj
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _slot(r, j, mark, where, Ai, w):
-    """Where row ``r`` sits in column ``j`` of the pattern being built (appended at ``w`` when it is
-    new to the column), and the next free position."""
-    if mark[r] != j:
-        mark[r] = j
-        where[r] = w
-        Ai[w] = r
-        w += 1
-    return where[r], w
-
-
-@numba.njit(cache=True, nogil=True)
-def _union_pattern(indptr, indices, perm, iperm, n, brows, bcols):
-    """CSC pattern (rows unsorted) of A_lin + blocks + diagonal, permuted by ``perm``, and where
-    each A_lin entry, each block entry (``brows[node, e]``, ``bcols[node, e]``) and each
-    diagonal entry (by original index) lands in it."""
-    N, E = brows.shape
-    # block entries by column: for column c, the entries e of its node whose column is c
-    cap = indptr[n] + N * E + n
-    Ai = np.empty(cap, dtype=np.int64)
-    Ap = np.zeros(n + 1, dtype=np.int64)
-    mark = np.full(n, -1, dtype=np.int64)
-    where = np.empty(n, dtype=np.int64)
-    pos_lin = np.empty(indptr[n], dtype=np.int64)
-    pos_blocks = np.empty(N * E, dtype=np.int64)
-    pos_diag = np.empty(n, dtype=np.int64)
-    bstart = np.zeros(n + 1, dtype=np.int64)
-    for node in range(N):
-        for e in range(E):
-            bstart[bcols[node, e] + 1] += 1
-    for c in range(n):
-        bstart[c + 1] += bstart[c]
-    fill = bstart[:n].copy()
-    bent = np.empty(N * E, dtype=np.int64)
-    for node in range(N):
-        for e in range(E):
-            c = bcols[node, e]
-            bent[fill[c]] = node * E + e
-            fill[c] += 1
-    w = 0
-    for j in range(n):
-        c = perm[j]
-        Ap[j] = w
-        for p in range(indptr[c], indptr[c + 1]):
-            pos_lin[p], w = _slot(iperm[indices[p]], j, mark, where, Ai, w)
-        for q in range(bstart[c], bstart[c + 1]):
-            t = bent[q]
-            pos_blocks[t], w = _slot(iperm[brows[t // E, t % E]], j, mark, where, Ai, w)
-        pos_diag[c], w = _slot(j, j, mark, where, Ai, w)
-    Ap[n] = w
-    return Ap, Ai[:w].copy(), pos_lin, pos_blocks, pos_diag
 
 
 class SPDSolver:
     """Solves (A_lin + blocks + lam I) x = b, the normal equations of one frame's iterations.
 
     Built once a frame: a minimum-degree order of the nodes (each node's 12 unknowns kept
-    together), the pattern of A_lin, of the per-node E_rot blocks (rows ``bi``, columns ``bj``)
-    and of the diagonal in that order, A_lin's values in it, and the elimination tree and
-    pattern of the factor. An iteration adds its blocks and damping to a copy of those values
-    in the order scipy.sparse summed them ((A_lin + B) + lam I), factors L D L^T and solves.
+    together, in their own order), the block pattern of the factor, A_lin's values in it, and
+    where the per-node E_rot blocks (rows ``bi``, columns ``bj``: entries inside a node's own
+    diagonal block) go. An iteration adds its blocks and damping to a copy of those values,
+    factors L D L^T and solves.
+
+    Attributes
+    ----------
+    A_lin : scipy.sparse.csr_matrix
+        The constant part, as given.
+    nodes : ndarray of shape (N,), int64
+        The nodes in elimination order.
     """
 
-    def __init__(self, A_lin: sp.csr_matrix, bi: np.ndarray, bj: np.ndarray, block: int = 12):
+    def __init__(self, A_lin: sp.csr_matrix, bi: np.ndarray, bj: np.ndarray, block: int = BLOCK):
+        if block != BLOCK:
+            raise ValueError(f"SPDSolver's kernels are compiled for blocks of {BLOCK} unknowns, got {block}")
         n = A_lin.shape[0]
+        if n % block:
+            raise ValueError(f"A_lin has {n} rows, not a multiple of the block size {block}")
         N = n // block
-        lin = A_lin.tocsc()
+        lin = sp.csr_matrix(A_lin)
         lin.sum_duplicates()
         indptr, indices = lin.indptr.astype(np.int64), lin.indices.astype(np.int64)
-        nodes = _min_degree_nodes(_node_graph(indptr, indices, n, block))
-        perm = (block * nodes[:, None] + np.arange(block)[None, :]).ravel().astype(np.int64)
-        iperm = np.empty(n, np.int64)
-        iperm[perm] = np.arange(n)
-        rows = np.ascontiguousarray(bi, dtype=np.int64).reshape(N, -1)
-        cols = np.ascontiguousarray(bj, dtype=np.int64).reshape(N, -1)
-        self.Ap, self.Ai, pos_lin, self.pos_blocks, self.pos_diag = _union_pattern(indptr, indices, perm, iperm, n, rows, cols)
-        self.base = np.zeros(len(self.Ai))
-        self.base[pos_lin] = lin.data
-        self.perm, self.n = perm, n
-        self.parent, self.Lp = _ldl_symbolic(self.Ap, self.Ai, n)
+        self.nodes, reach = _min_degree_fill(_node_graph(indptr, indices, n, block))
+        step_of = np.empty(N, np.int64)
+        step_of[self.nodes] = np.arange(N)
+        self.slot, self.cp, self.ci = _block_layout(reach)
+        self.base = _scatter_lin(indptr, indices, lin.data.astype(np.float64), step_of, self.slot, N + len(self.ci))
+        rows = np.asarray(bi, dtype=np.int64).ravel()
+        cols = np.asarray(bj, dtype=np.int64).ravel()
+        if not np.array_equal(rows // block, cols // block):
+            raise ValueError("SPDSolver's per-node blocks must lie inside a node's own diagonal block")
+        self._bpos = (step_of[rows // block], rows % block, cols % block)
+        self._bshape = np.shape(bi)
+        self.perm = (block * self.nodes[:, None] + np.arange(block)[None, :]).ravel()
+        self.A_lin, self.n, self.N = lin, n, N
+        self._diag = np.arange(block)
 
     def solve(self, blocks: np.ndarray, lam: float, b: np.ndarray) -> np.ndarray:
         """``RuntimeError`` for an exactly singular matrix (as SuperLU said)."""
-        vals = self.base.copy()
-        vals[self.pos_blocks] += blocks.ravel()
-        vals[self.pos_diag] += lam
-        Li, Lx, D, ok = _ldl_numeric(self.Ap, self.Ai, vals, self.n, self.parent, self.Lp)
+        V = self.base.copy()
+        s, r, c = self._bpos
+        V[s, r, c] += np.asarray(blocks, dtype=np.float64).reshape(-1)
+        V[: self.N, self._diag, self._diag] += lam
+        D, ok = _factor(V, self.N, self.cp, self.ci, self.slot)
         if not ok:
             raise RuntimeError("the normal equations are singular")
         x = np.empty(self.n)
-        x[self.perm] = _ldl_solve(self.Lp, Li, Lx, D, self.n, np.ascontiguousarray(b[self.perm], dtype=np.float64))
+        x[self.perm] = _solve(V, D, self.N, self.cp, self.ci, self.slot, np.ascontiguousarray(b[self.perm], dtype=np.float64))
         return x

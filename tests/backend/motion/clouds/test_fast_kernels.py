@@ -79,9 +79,8 @@ def test_frame_solver_matches_a_direct_sparse_solve(prepared):
         N = n // 12
         bi = (12 * np.arange(N))[:, None, None] + np.arange(9)[None, :, None] + np.zeros((1, 1, 9), np.int64)
         B = sp.csr_matrix((blocks.ravel(), (bi.ravel(), bi.transpose(0, 2, 1).ravel())), shape=(n, n))
-        lin = sp.csc_matrix((solver.base, solver.Ai, solver.Ap), shape=(n, n))  # A_lin, in the solver's order
-        inv = np.argsort(solver.perm)
-        A = lin[inv][:, inv] + B + lam * sp.identity(n)
+        lin = solver.A_lin
+        A = lin + B + lam * sp.identity(n)
         ref = spsolve(A.tocsc(), b)
         assert np.abs(x - ref).max() <= 1e-9 * max(1.0, np.abs(ref).max())
         # an indefinite matrix (a Newton step far from the minimum) is solved too, without pivoting
@@ -89,7 +88,7 @@ def test_frame_solver_matches_a_direct_sparse_solve(prepared):
         flip[:, 0, 0] = -3.0 * np.abs(flip[:, 0, 0]) - 1.0
         xi = solver.solve(flip, lam, b)
         Bi = sp.csr_matrix((flip.ravel(), (bi.ravel(), bi.transpose(0, 2, 1).ravel())), shape=(n, n))
-        Ai = (lin[inv][:, inv] + Bi + lam * sp.identity(n)).tocsc()
+        Ai = (lin + Bi + lam * sp.identity(n)).tocsc()
         assert np.abs(Ai @ xi - b).max() <= 1e-8 * max(1.0, np.abs(b).max())
     # a singular matrix: RuntimeError, as SuperLU raised (embedded_deform damps more and retries)
     solver = caught[0][0]
