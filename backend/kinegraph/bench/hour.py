@@ -10,7 +10,6 @@ resident size before the build is printed beside it.
 
 from __future__ import annotations
 
-import os
 import resource
 import time
 from pathlib import Path
@@ -25,8 +24,9 @@ SESSION_FRAMES = 9_000
 
 
 def _datasets() -> Path:
-    here = Path(__file__).resolve()
-    return Path(os.environ.get("KINEGRAPH_DATASETS", here.parents[3].parent / "shared" / "datasets"))
+    from kinegraph.motion.io.workload_cache import datasets_dir
+
+    return datasets_dir()
 
 
 def _real_takes() -> list[np.ndarray]:

@@ -103,7 +103,8 @@ def open_mapped_motions(folder: Path, n: int) -> list[Motion]:
 def datasets_dir() -> Path:
     """``$KINEGRAPH_DATASETS`` or ``../shared/datasets`` beside the repository."""
     env = os.environ.get("KINEGRAPH_DATASETS")
-    return Path(env) if env else Path(__file__).resolve().parents[3].parent / "shared" / "datasets"
+    # backend/kinegraph/motion/io/workload_cache.py -> the repository is parents[4]
+    return Path(env) if env else Path(__file__).resolve().parents[4].parent / "shared" / "datasets"
 
 
 def real_take_files() -> list[Path]:

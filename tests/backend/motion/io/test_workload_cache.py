@@ -11,10 +11,12 @@ from kinegraph.motion.io import save_npz
 from kinegraph.motion.io.workload_cache import (
     atomic_write,
     cache_folder,
+    datasets_dir,
     default_cache_dir,
     mark_complete,
     missing_motion_files,
     open_mapped_motions,
+    real_take_files,
 )
 from kinegraph.motion.types import Motion
 
@@ -24,6 +26,19 @@ def test_the_cache_lives_under_kinegraph_cache_or_the_home_cache(monkeypatch, tm
     assert default_cache_dir() == tmp_path / "c"
     monkeypatch.delenv("KINEGRAPH_CACHE")
     assert default_cache_dir() == Path.home() / ".cache" / "kinegraph"
+
+
+def test_the_real_takes_are_found_beside_the_repository_without_kinegraph_datasets(monkeypatch):
+    # the benchmarks' default (session-20, hour): ../shared/datasets beside the checkout, as the tests read it
+    from kgtest import REPO, dataset_path
+
+    monkeypatch.delenv("KINEGRAPH_DATASETS", raising=False)
+    assert datasets_dir() == REPO.parent / "shared" / "datasets"
+    dataset_path("kinect_v1", "kindergator")
+    takes = real_take_files()
+    assert len(takes) >= 20, f"session-20 needs 20 real takes, found {len(takes)} under {datasets_dir()}"
+    monkeypatch.setenv("KINEGRAPH_DATASETS", "/nowhere")
+    assert datasets_dir() == Path("/nowhere") and real_take_files() == []
 
 
 def test_an_entry_written_a_motion_at_a_time_resumes_and_is_read_back(tmp_path):
