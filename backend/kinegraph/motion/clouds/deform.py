@@ -37,7 +37,7 @@ from kinegraph.motion.clouds.deform_ldl import SPDSolver
 from kinegraph.motion.joints import KINECT_V1_BONES
 from kinegraph.motion.params import DeformParams
 
-__all__ = ["DeformParams", "DeformReport", "embedded_deform", "skeleton_handles", "edge_distortion"]
+__all__ = ["DeformFrame", "DeformParams", "DeformReport", "embedded_deform", "skeleton_handles", "edge_distortion"]
 
 
 @dataclass(frozen=True)
@@ -94,8 +94,9 @@ class DeformReport:
 
 
 # ---------------------------------------------------------------------------------- energies
-def _linear_system(g, edges, hidx, hw, h, q, params):
-    """Sparse Jacobian J (rows, 12N) and constant c of the linear residuals r = J x + c."""
+def _linear_jacobian(g, edges, hidx, hw, h, params):
+    """Sparse Jacobian J (rows, 12N) of the linear residuals r = J x + c, and E_reg's rows of c
+    (the handles' rows of c depend on the targets: ``_linear_constant``)."""
     N = len(g)
     sreg = np.sqrt(params.w_reg)
     scon = np.sqrt(params.w_con)
@@ -117,7 +118,6 @@ def _linear_system(g, edges, hidx, hw, h, q, params):
     H = len(h)
     base = 3 * E
     hr = base + np.arange(H)[:, None] * 3 + np.arange(3)[None, :]  # (H, 3)
-    c_con = -q.copy()
     for m in range(hidx.shape[1]):
         i = hidx[:, m]
         wm = hw[:, m]
@@ -129,12 +129,18 @@ def _linear_system(g, edges, hidx, hw, h, q, params):
         rows.append(hr.ravel())
         cols.append((12 * i[:, None] + 9 + np.arange(3)).ravel())
         vals.append(np.repeat(scon * wm, 3))
-        c_con += wm[:, None] * g[i]
-    c_con = scon * c_con.ravel()
     J = sp.csr_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * E + 3 * H, 12 * N)
     )
-    return J, np.concatenate([c_reg, c_con]), 3 * E
+    return J, c_reg, 3 * E
+
+
+def _linear_constant(g, hidx, hw, q, c_reg, params):
+    """c of r = J x + c for handle targets q (H, 3): E_reg's rows, then the handles'."""
+    c_con = -q.copy()
+    for m in range(hidx.shape[1]):
+        c_con += hw[:, m][:, None] * g[hidx[:, m]]
+    return np.concatenate([c_reg, np.sqrt(params.w_con) * c_con.ravel()])
 
 
 def _rot_terms(x: np.ndarray):
@@ -258,6 +264,186 @@ def edge_distortion(before: np.ndarray, after: np.ndarray, *, n_points: int = 20
     return (np.abs(l1 - l0)[keep] / l0[keep]).ravel()
 
 
+class DeformFrame:
+    """One cloud's deformation graph, ready to deform it towards any handle targets.
+
+    Everything that depends only on the cloud and its handles in the cloud's pose is found once
+    (nodes, neighbourhoods, every point's and handle's blending, the linear part of the normal
+    equations and its factor's pattern), so a captured frame that several splices replace is
+    set up once and solved per target (``deform``); the result is the one ``embedded_deform``
+    gives, bit for bit.
+
+    Parameters
+    ----------
+    points : ndarray of shape (P, 3)
+        The cloud (metres).  Not modified.
+    handles_src : ndarray of shape (H, 3)
+        Handle positions in the cloud's pose (e.g. ``skeleton_handles`` of its skeleton).
+    params : DeformParams
+    skeleton : (ndarray of shape (J, 3), ndarray of shape (B, 2) int), optional
+        The cloud's own skeleton and its bones, for ``params.skeleton_aware`` neighbourhoods.
+    """
+
+    def __init__(self, points: np.ndarray, handles_src: np.ndarray, params: DeformParams = DeformParams(), *,
+                 skeleton: tuple[np.ndarray, np.ndarray] | None = None):
+        if not isinstance(params, DeformParams):
+            raise TypeError(f"params must be a DeformParams, got {type(params).__name__}")
+        pts = np.asarray(points)
+        h = np.asarray(handles_src, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ValueError(f"points must have shape (P, 3), got {pts.shape}")
+        if h.ndim != 2 or h.shape[1] != 3:
+            raise ValueError(f"handles_src must have shape (H, 3), got {h.shape}")
+        if len(h) == 0:
+            raise ValueError("embedded_deform needs at least one handle")
+        if not (np.isfinite(pts).all() and np.isfinite(h).all()):
+            raise ValueError("points and handles must be finite (no NaN or infinite coordinates)")
+        if len(pts) < 3:
+            raise ValueError(f"a cloud of {len(pts)} points is too small to deform; give at least 3")
+
+        g = sample_nodes(pts, params)
+        N = len(g)
+        kn = min(params.node_neighbors, N - 1)
+        label = None
+        if params.skeleton_aware and skeleton is not None and len(skeleton[1]):
+            label, allowed = bone_labels(skeleton[0], np.asarray(skeleton[1], dtype=np.int64).reshape(-1, 2))
+            glab = label(g)
+            d2 = ((g[:, None, :] - g[None, :, :]) ** 2).sum(-1)
+            d2[~allowed[glab][:, glab]] = np.inf
+            np.fill_diagonal(d2, np.inf)
+            nb = np.argsort(d2, axis=1)[:, :kn]
+            ok = np.isfinite(np.take_along_axis(d2, nb, axis=1))
+            edges = np.stack([np.repeat(np.arange(N), kn)[ok.ravel()], nb.ravel()[ok.ravel()]], axis=1).astype(np.int64)
+            hidx, hw = blend(g, h, params.point_neighbors, (label(h), glab, allowed))
+        else:
+            _, nb = cKDTree(g).query(g, k=kn + 1)
+            edges = np.stack([np.repeat(np.arange(N), kn), nb[:, 1:].ravel()], axis=1).astype(np.int64)
+            hidx, hw = blend(g, h, params.point_neighbors)
+
+        self.Jl, self.c_reg, self.n_reg = _linear_jacobian(g, edges, hidx, hw, h, params)
+        A_lin = (self.Jl.T @ self.Jl).tocsr()
+        self.A_lin = A_lin
+        # block-diagonal pattern of the E_rot normal equations (9x9 per node, on R entries)
+        bi = (12 * np.arange(N))[:, None, None] + np.arange(9)[None, :, None] + np.zeros((1, 1, 9), np.int64)
+        bj = bi.transpose(0, 2, 1)
+        self.rcols = (12 * np.arange(N))[:, None] + np.arange(9)
+
+        # points follow the same nodes whatever the maps: blend them once, and bound how far a step
+        # moves any point by how far each node reaches
+        self.pidx, self.pw = blend(g, pts, params.point_neighbors, (label(pts), glab, allowed) if label is not None else None)
+        reach = np.zeros(N)
+        node_reach(np.ascontiguousarray(pts, dtype=np.float64), g, self.pidx, reach)
+        node_reach(h, g, hidx, reach)
+        self.reach = reach
+        self.diag_lin = A_lin.diagonal()
+        self.solver = SPDSolver(A_lin, bi, bj)
+        self.pts, self.h, self.g, self.hidx, self.hw, self.params = pts, h, g, hidx, hw, params
+
+    def deform(self, handles_dst: np.ndarray) -> tuple[np.ndarray, DeformReport]:
+        """The cloud deformed so that its handles move to ``handles_dst`` (H, 3); see ``embedded_deform``."""
+        q = np.asarray(handles_dst, dtype=np.float64)
+        h, g, params = self.h, self.g, self.params
+        if q.shape != h.shape:
+            raise ValueError(f"handles_src and handles_dst must both have shape (H, 3), got {h.shape} and {q.shape}")
+        if not np.isfinite(q).all():
+            raise ValueError("points and handles must be finite (no NaN or infinite coordinates)")
+        N = len(g)
+        Jl, reach, rcols, solver = self.Jl, self.reach, self.rcols, self.solver
+        cl = _linear_constant(g, self.hidx, self.hw, q, self.c_reg, params)
+        A_lin = self.A_lin
+        b_lin = Jl.T @ cl
+
+        x = np.zeros((N, 12))
+        x[:, [0, 4, 8]] = 1.0  # R = I, t = 0
+
+        def energy(x):
+            rr, _ = _rot_terms(x)
+            rl = Jl @ x.ravel() + cl
+            return params.w_rot * (rr**2).sum() + (rl**2).sum(), rr, rl
+
+        e_prev, _, _ = energy(x)
+        lam = params.damping
+        its = 0
+        stop = "iterations"
+        last_step = 0.0
+        step_tol = params.step_tolerance
+        newton = False
+        while its < params.iterations:
+            its += 1
+            rr, Jr = _rot_terms(x)
+            JtJ = np.einsum("nai,naj->nij", Jr, Jr) * params.w_rot
+            Jtr = np.einsum("nai,na->ni", Jr, rr) * params.w_rot
+            H = JtJ + np.einsum("na,aij->nij", rr, _ROT_HESS) * params.w_rot if newton else JtJ
+            grad = A_lin @ x.ravel() + b_lin
+            grad[rcols] += Jtr
+            # SPD system: sparse L D L^T in node blocks, the ordering and the factor's pattern
+            # found once a cloud (``SPDSolver``; SuperLU with a symmetric ordering took 10-25 ms a
+            # solve for the same result to rounding); refactored every iteration (reusing one
+            # factorisation as a CG preconditioner cost more)
+            try:
+                delta = solver.solve(H, lam, -grad).reshape(N, 12)
+            except RuntimeError:  # only a Newton matrix can be singular (Gauss-Newton's is positive definite)
+                if not newton:
+                    raise
+                lam = max(lam, 1e-6) * 10.0
+                continue
+            # no point or handle moves further than this (a point's move blends its nodes' moves)
+            step = float((np.linalg.norm(delta[:, 9:], axis=1) + np.linalg.norm(delta[:, :9], axis=1) * reach).max())
+            x_new = x + delta
+            e, _, _ = energy(x_new)
+            if not e <= e_prev:  # overshoot (large rotations): damp more and retry (Levenberg-Marquardt)
+                if step_tol > 0 and step <= step_tol:  # a step that moves nothing and still does not help: at the minimum
+                    stop = "step"
+                    break
+                lam = max(lam, 1e-6) * 10.0
+                continue
+            small = step_tol > 0 and step <= step_tol
+            if small:  # a step shrunk by heavy damping (after rejected steps) says nothing about convergence
+                d = self.diag_lin.reshape(N, 12).copy()
+                d[:, :9] += np.einsum("nii->ni", JtJ)
+                small = lam <= 1e-2 * d.min()
+            newton = newton or (params.newton_below > 0 and step <= params.newton_below)
+            x, lam, last_step = x_new, max(params.damping, lam / 10.0), step
+            done = e_prev - e <= params.tolerance * max(e_prev, 1e-30)
+            e_prev = e
+            if small:
+                stop = "step"
+                break
+            if done:
+                stop = "energy"
+                break
+
+        R, t = _unpack(x)
+        pts = self.pts
+        out = apply_maps(pts, g, R, t, self.pidx, self.pw)
+        hd = apply_maps(h, g, R, t, self.hidx, self.hw)
+        res = np.linalg.norm(hd - q, axis=1)
+        rr, _ = _rot_terms(x)
+        rl = Jl @ x.ravel() + cl
+        if params.distortion_points:
+            dist = edge_distortion(pts, out, n_points=params.distortion_points, k=params.distortion_neighbors)
+            dmean = float(dist.mean()) if dist.size else float("nan")
+            dp95 = float(np.percentile(dist, 95)) if dist.size else float("nan")
+        else:
+            dmean = dp95 = float("nan")
+        n_reg = self.n_reg
+        report = DeformReport(
+            n_nodes=N,
+            iterations=its,
+            e_rot=float((rr**2).sum()),
+            e_reg=float((rl[:n_reg] ** 2).sum() / params.w_reg) if params.w_reg else 0.0,
+            e_con=float((rl[n_reg:] ** 2).sum() / params.w_con),
+            handle_shift_mean=float(np.linalg.norm(q - h, axis=1).mean()),
+            handle_residual_mean=float(res.mean()),
+            handle_residual_max=float(res.max()),
+            edge_distortion_mean=dmean,
+            edge_distortion_p95=dp95,
+            stop=stop,
+            last_step=last_step,
+        )
+        return out.astype(np.float32), report
+
+
 def embedded_deform(
     points: np.ndarray,
     handles_src: np.ndarray,
@@ -289,140 +475,10 @@ def embedded_deform(
     """
     if not isinstance(params, DeformParams):
         raise TypeError(f"params must be a DeformParams, got {type(params).__name__}")
-    pts = np.asarray(points)
     h = np.asarray(handles_src, dtype=np.float64)
     q = np.asarray(handles_dst, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f"points must have shape (P, 3), got {pts.shape}")
     if h.ndim != 2 or h.shape[1] != 3 or h.shape != q.shape:
         raise ValueError(f"handles_src and handles_dst must both have shape (H, 3), got {h.shape} and {q.shape}")
-    if len(h) == 0:
-        raise ValueError("embedded_deform needs at least one handle")
-    if not (np.isfinite(pts).all() and np.isfinite(h).all() and np.isfinite(q).all()):
+    if not np.isfinite(q).all():
         raise ValueError("points and handles must be finite (no NaN or infinite coordinates)")
-    if len(pts) < 3:
-        raise ValueError(f"a cloud of {len(pts)} points is too small to deform; give at least 3")
-
-    g = sample_nodes(pts, params)
-    N = len(g)
-    kn = min(params.node_neighbors, N - 1)
-    label = None
-    if params.skeleton_aware and skeleton is not None and len(skeleton[1]):
-        label, allowed = bone_labels(skeleton[0], np.asarray(skeleton[1], dtype=np.int64).reshape(-1, 2))
-        glab = label(g)
-        d2 = ((g[:, None, :] - g[None, :, :]) ** 2).sum(-1)
-        d2[~allowed[glab][:, glab]] = np.inf
-        np.fill_diagonal(d2, np.inf)
-        nb = np.argsort(d2, axis=1)[:, :kn]
-        ok = np.isfinite(np.take_along_axis(d2, nb, axis=1))
-        edges = np.stack([np.repeat(np.arange(N), kn)[ok.ravel()], nb.ravel()[ok.ravel()]], axis=1).astype(np.int64)
-        hidx, hw = blend(g, h, params.point_neighbors, (label(h), glab, allowed))
-    else:
-        _, nb = cKDTree(g).query(g, k=kn + 1)
-        edges = np.stack([np.repeat(np.arange(N), kn), nb[:, 1:].ravel()], axis=1).astype(np.int64)
-        hidx, hw = blend(g, h, params.point_neighbors)
-
-    Jl, cl, n_reg = _linear_system(g, edges, hidx, hw, h, q, params)
-    A_lin = (Jl.T @ Jl).tocsr()
-    b_lin = Jl.T @ cl
-    # block-diagonal pattern of the E_rot normal equations (9x9 per node, on R entries)
-    bi = (12 * np.arange(N))[:, None, None] + np.arange(9)[None, :, None] + np.zeros((1, 1, 9), np.int64)
-    bj = bi.transpose(0, 2, 1)
-    rcols = (12 * np.arange(N))[:, None] + np.arange(9)
-
-    # points follow the same nodes whatever the maps: blend them once, and bound how far a step
-    # moves any point by how far each node reaches
-    pidx, pw = blend(g, pts, params.point_neighbors, (label(pts), glab, allowed) if label is not None else None)
-    reach = np.zeros(N)
-    node_reach(np.ascontiguousarray(pts, dtype=np.float64), g, pidx, reach)
-    node_reach(h, g, hidx, reach)
-    diag_lin = A_lin.diagonal()
-
-    x = np.zeros((N, 12))
-    x[:, [0, 4, 8]] = 1.0  # R = I, t = 0
-
-    def energy(x):
-        rr, _ = _rot_terms(x)
-        rl = Jl @ x.ravel() + cl
-        return params.w_rot * (rr**2).sum() + (rl**2).sum(), rr, rl
-
-    e_prev, _, _ = energy(x)
-    lam = params.damping
-    its = 0
-    stop = "iterations"
-    last_step = 0.0
-    step_tol = params.step_tolerance
-    newton = False
-    solver = SPDSolver(A_lin, bi, bj)
-    while its < params.iterations:
-        its += 1
-        rr, Jr = _rot_terms(x)
-        JtJ = np.einsum("nai,naj->nij", Jr, Jr) * params.w_rot
-        Jtr = np.einsum("nai,na->ni", Jr, rr) * params.w_rot
-        H = JtJ + np.einsum("na,aij->nij", rr, _ROT_HESS) * params.w_rot if newton else JtJ
-        grad = A_lin @ x.ravel() + b_lin
-        grad[rcols] += Jtr
-        # SPD system: sparse Cholesky, the ordering and the factor's pattern found once a frame
-        # (``SPDSolver``; SuperLU with a symmetric ordering took 10-25 ms a solve for the same
-        # result to rounding); refactored every iteration (reusing one factorisation as a CG
-        # preconditioner cost more)
-        try:
-            delta = solver.solve(H, lam, -grad).reshape(N, 12)
-        except RuntimeError:  # only a Newton matrix can be singular (Gauss-Newton's is positive definite)
-            if not newton:
-                raise
-            lam = max(lam, 1e-6) * 10.0
-            continue
-        # no point or handle moves further than this (a point's move blends its nodes' moves)
-        step = float((np.linalg.norm(delta[:, 9:], axis=1) + np.linalg.norm(delta[:, :9], axis=1) * reach).max())
-        x_new = x + delta
-        e, _, _ = energy(x_new)
-        if not e <= e_prev:  # overshoot (large rotations): damp more and retry (Levenberg-Marquardt)
-            if step_tol > 0 and step <= step_tol:  # a step that moves nothing and still does not help: at the minimum
-                stop = "step"
-                break
-            lam = max(lam, 1e-6) * 10.0
-            continue
-        small = step_tol > 0 and step <= step_tol
-        if small:  # a step shrunk by heavy damping (after rejected steps) says nothing about convergence
-            d = diag_lin.reshape(N, 12).copy()
-            d[:, :9] += np.einsum("nii->ni", JtJ)
-            small = lam <= 1e-2 * d.min()
-        newton = newton or (params.newton_below > 0 and step <= params.newton_below)
-        x, lam, last_step = x_new, max(params.damping, lam / 10.0), step
-        done = e_prev - e <= params.tolerance * max(e_prev, 1e-30)
-        e_prev = e
-        if small:
-            stop = "step"
-            break
-        if done:
-            stop = "energy"
-            break
-
-    R, t = _unpack(x)
-    out = apply_maps(pts, g, R, t, pidx, pw)
-    hd = apply_maps(h, g, R, t, hidx, hw)
-    res = np.linalg.norm(hd - q, axis=1)
-    rr, _ = _rot_terms(x)
-    rl = Jl @ x.ravel() + cl
-    if params.distortion_points:
-        dist = edge_distortion(pts, out, n_points=params.distortion_points, k=params.distortion_neighbors)
-        dmean = float(dist.mean()) if dist.size else float("nan")
-        dp95 = float(np.percentile(dist, 95)) if dist.size else float("nan")
-    else:
-        dmean = dp95 = float("nan")
-    report = DeformReport(
-        n_nodes=N,
-        iterations=its,
-        e_rot=float((rr**2).sum()),
-        e_reg=float((rl[:n_reg] ** 2).sum() / params.w_reg) if params.w_reg else 0.0,
-        e_con=float((rl[n_reg:] ** 2).sum() / params.w_con),
-        handle_shift_mean=float(np.linalg.norm(q - h, axis=1).mean()),
-        handle_residual_mean=float(res.mean()),
-        handle_residual_max=float(res.max()),
-        edge_distortion_mean=dmean,
-        edge_distortion_p95=dp95,
-        stop=stop,
-        last_step=last_step,
-    )
-    return out.astype(np.float32), report
+    return DeformFrame(points, h, params, skeleton=skeleton).deform(q)

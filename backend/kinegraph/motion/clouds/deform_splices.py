@@ -2,8 +2,9 @@
 
 For every frame a splice replaces, the captured cloud goes from its own skeleton to the spliced
 one (``deform_frame_cloud``: the skeleton's joints and points along its bones are the handles of
-``deform.embedded_deform``); ``deform_splices`` does it for every splice of a graph, two frames at
-a time, and returns one ``SplicedClouds`` per splice.
+``deform.embedded_deform``); ``deform_splices`` does it for every splice of a graph, two captured
+frames at a time, each captured frame's deformation graph set up once for all the splices that
+replace it (``deform_frame_cloud_to``), and returns one ``SplicedClouds`` per splice.
 """
 
 from __future__ import annotations
@@ -15,11 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinegraph.motion.cancel import check
-from kinegraph.motion.clouds.deform import DeformReport, embedded_deform, skeleton_handles
+from kinegraph.motion.clouds.deform import DeformFrame, DeformReport, skeleton_handles
 from kinegraph.motion.joints import KINECT_V1_BONES
 from kinegraph.motion.params import DeformParams
 
-__all__ = ["SplicedClouds", "deform_frame_cloud", "deform_splices"]
+__all__ = ["SplicedClouds", "deform_frame_cloud", "deform_frame_cloud_to", "deform_splices"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,14 +62,22 @@ def deform_frame_cloud(cloud: np.ndarray, joints_src: np.ndarray, joints_dst: np
     A cloud of fewer than 3 points, or a skeleton without usable joints, is returned as a copy
     with report None.
     """
+    return deform_frame_cloud_to(cloud, joints_src, [joints_dst], params, mask=mask, bones=bones)[0]
+
+
+def deform_frame_cloud_to(cloud: np.ndarray, joints_src: np.ndarray, targets, params: DeformParams = DeformParams(),
+                          *, mask: np.ndarray | None = None, bones: np.ndarray | None = None) -> list[tuple[np.ndarray, DeformReport | None]]:
+    """``deform_frame_cloud`` of one cloud towards each skeleton of ``targets`` (each (J, 3)), its
+    deformation graph set up once (``deform.DeformFrame``); one (cloud, report) per target."""
     cloud = np.asarray(cloud)
     mask = np.ones(len(joints_src), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
     if len(cloud) < 3 or not mask.any():
-        return np.array(cloud, dtype=np.float32, copy=True), None
-    hs, hd = skeleton_handles(joints_src, joints_dst, bones=bones, per_bone=params.bone_samples, mask=mask)
+        return [(np.array(cloud, dtype=np.float32, copy=True), None) for _ in targets]
+    handles = [skeleton_handles(joints_src, t, bones=bones, per_bone=params.bone_samples, mask=mask) for t in targets]
     bo = np.asarray(KINECT_V1_BONES if bones is None else bones, dtype=np.int64).reshape(-1, 2)
     bo = bo[mask[bo[:, 0]] & mask[bo[:, 1]]] if len(bo) else bo
-    return embedded_deform(cloud, hs, hd, params, skeleton=(np.asarray(joints_src), bo))
+    frame = DeformFrame(cloud, handles[0][0], params, skeleton=(np.asarray(joints_src), bo))
+    return [frame.deform(hd) for _, hd in handles]
 
 
 def deform_splices(motions, splices, params: DeformParams = DeformParams(), *, progress=None, cancel=None) -> list[SplicedClouds | None]:
@@ -97,31 +106,35 @@ def deform_splices(motions, splices, params: DeformParams = DeformParams(), *, p
     if not params.enabled:
         return [None for _ in splices]
     total = sum(len(s.replaced) for s in splices)
-    # every spliced frame is deformed on its own: two at a time on two cores (the numba kernels,
-    # the k-d trees and the sparse solves run without the GIL for the most part)
-    jobs = []
+    # jobs are captured frames, in order of first use: one that several splices replace is set up
+    # once (``DeformFrame``) and deformed towards each of its targets; two jobs at a time on two
+    # cores (the numba kernels, the k-d trees and the solves run without the GIL for the most part)
+    groups: dict[tuple[int, int], list[tuple[int, int]]] = {}
     for si, s in enumerate(splices):
         rep = np.asarray(s.replaced)
         if len(rep) == 0 or not all(motions[int(mi)].has_cloud for mi, _ in rep):
             continue
         for k, (mi, f) in enumerate(rep):
-            jobs.append((si, k, int(mi), int(f)))
+            groups.setdefault((int(mi), int(f)), []).append((si, k))
+    jobs = list(groups.items())
 
     def one(job):
-        si, k, mi, f = job
+        (mi, f), members = job
         check(cancel, "deformation")
         m = motions[mi]
         bones = np.asarray(KINECT_V1_BONES, np.int64) if m.joint_set == "kinect_v1" else np.zeros((0, 2), np.int64)
         mask = (m.joint_conf[f] > 0) & bool(m.valid[f])
-        return deform_frame_cloud(m.cloud(f), m.joints[f], np.asarray(splices[si].joints[k]), params, mask=mask, bones=bones)
+        targets = [np.asarray(splices[si].joints[k]) for si, k in members]
+        return deform_frame_cloud_to(m.cloud(f), m.joints[f], targets, params, mask=mask, bones=bones)
 
     results: dict[tuple[int, int], tuple] = {}
-    done = total - len(jobs)
+    done = total - sum(len(members) for _, members in jobs)
     workers = max(1, min(2, os.cpu_count() or 1, len(jobs)))
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        for job, res in zip(jobs, pool.map(one, jobs)):  # in order: progress and results stay deterministic
-            results[(job[0], job[1])] = res
-            done += 1
+        for (_, members), res in zip(jobs, pool.map(one, jobs)):  # in order: progress and results stay deterministic
+            for key, r in zip(members, res):
+                results[key] = r
+            done += len(members)
             if progress is not None:
                 progress(done, total)
     out: list[SplicedClouds | None] = []

@@ -67,6 +67,24 @@ def test_deformation_lowers_the_shape_gap_at_a_junction():
     assert gap_after < 0.6 * gap_before
 
 
+def test_a_captured_frame_two_splices_replace_is_deformed_for_each_as_if_alone():
+    # deform_splices sets a captured frame's deformation graph up once for every splice that
+    # replaces it; each splice's clouds and reports are still the ones it gets on its own
+    motions, sp = _junction(True)
+    A, B = motions
+    other = make_splice(0, A.joints, A.valid, 31, 1, B.joints, B.valid, 33, 2)  # shares A's frames 30-31
+    shared = {tuple(r) for r in np.asarray(sp.replaced)} & {tuple(r) for r in np.asarray(other.replaced)}
+    assert shared, "the two splices must replace a captured frame in common"
+    both = deform_splices(motions, [sp, other], DeformParams())
+    for i, alone in enumerate((deform_splices(motions, [sp], DeformParams())[0], deform_splices(motions, [other], DeformParams())[0])):
+        assert np.array_equal(both[i].points, alone.points) and np.array_equal(both[i].offsets, alone.offsets)
+        assert [r.to_json() for r in both[i].reports] == [r.to_json() for r in alone.reports]
+    # and the frames they share were asked to go to different places, so sharing is not copying
+    k0 = [tuple(r) for r in np.asarray(sp.replaced)].index(sorted(shared)[0])
+    k1 = [tuple(r) for r in np.asarray(other.replaced)].index(sorted(shared)[0])
+    assert not np.array_equal(both[0].cloud(k0), both[1].cloud(k1))
+
+
 def test_splices_touching_motions_without_clouds_get_no_clouds():
     motions, sp = _junction(True)
     bare = Motion.from_joints(motions[1].joints, 30, name="bare")
