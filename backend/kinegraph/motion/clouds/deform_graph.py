@@ -8,7 +8,11 @@
 * ``apply_maps`` moves positions through their blended node maps, ``node_reach`` bounds how far a
   node's map moves what follows it.
 
-numba kernels, parallel above ``PARALLEL_WORK``; arrays in, arrays out.
+numba kernels, parallel above ``PARALLEL_WORK`` (or as the caller says: ``parallel=``); arrays
+in, arrays out.  ``blend`` and the bone labeller compute each position's distances in a
+branch-free loop the compiler vectorises; ``blend`` then picks the k + 1 nearest among the nodes
+no farther than the (k + 1)-th farthest of the last similar position's picks (an exact bound: the
+same picks, ties to the earlier node, as a full scan).
 """
 
 from __future__ import annotations
@@ -63,6 +67,46 @@ def sample_nodes(points: np.ndarray, params: DeformParams) -> np.ndarray:
     return sub[_farthest_points(sub, n)]
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _bound(dd, prev, r, have):
+    """The largest dd of the k + 1 distinct nodes prev[r] (an upper bound of the (k + 1)-th
+    smallest dd of any node set holding them), or 1e300 without them (``have[r]`` false)."""
+    if not have[r]:
+        return 1e300
+    t = 0.0
+    for m in range(prev.shape[1]):
+        t = max(t, dd[prev[r, m]])
+    return t
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _pick(dd, js, n, t, bd, bi, cand):
+    """The k + 1 smallest dd[js[q]], q < n (js = None: all nodes), into bd/bi, ascending, of equal
+    values the earlier node first, as topk_insert over all of them in order gives.
+
+    ``t`` bounds the (k + 1)-th smallest from above: only the nodes at or under it are candidates
+    (gathered without a branch) and inserted in order, the same result with far fewer
+    mispredicted branches.
+    """
+    k1 = bd.shape[0]
+    for m in range(k1):
+        bd[m] = 1e300
+    nc = 0
+    if js is None:
+        for j in range(n):
+            cand[nc] = j
+            nc += dd[j] <= t
+    else:
+        for q in range(n):
+            j = js[q]
+            cand[nc] = j
+            nc += dd[j] <= t
+    for q in range(nc):
+        j = cand[q]
+        if dd[j] < bd[k1 - 1]:
+            topk_insert(bd, bi, dd[j], j)
+
+
 def _blend_impl(v, g, k, vlab, glab, allowed):
     """k nearest nodes of each position and weights (1 - d/d_max)^2, normalised (brute force).
 
@@ -71,33 +115,71 @@ def _blend_impl(v, g, k, vlab, glab, allowed):
     label is allowed for the position's label count; a position with fewer than k + 1 such
     nodes, or whose nearest such node is more than twice as far as its nearest node (an
     occluded limb has no nodes of its own), uses all nodes.
+
+    Each position's squared distances to all nodes come first, in one branch-free loop over
+    the node coordinates (the compiler vectorises it); the k + 1 nearest are then picked in
+    node order, so of equally distant nodes the earlier one wins.
     """
     use_lab = vlab.shape[0] > 0
     V = v.shape[0]
     N = g.shape[0]
+    gx = np.empty(N, dtype=np.float64)
+    gy = np.empty(N, dtype=np.float64)
+    gz = np.empty(N, dtype=np.float64)
+    for j in range(N):
+        gx[j] = g[j, 0]
+        gy[j] = g[j, 1]
+        gz[j] = g[j, 2]
+    # the nodes each label may follow, in node order
+    L = allowed.shape[0] if use_lab else 0
+    ok = np.empty((L, N), dtype=np.int64)
+    n_ok = np.zeros(L, dtype=np.int64)
+    for lab in range(L):
+        for j in range(N):
+            if allowed[lab, glab[j]]:
+                ok[lab, n_ok[lab]] = j
+                n_ok[lab] += 1
     idx = np.empty((V, k), dtype=np.int64)
     w = np.empty((V, k), dtype=np.float64)
     chunk = 256
     for c in numba.prange((V + chunk - 1) // chunk):
+        dd = np.empty(N, dtype=np.float64)
+        cand = np.empty(N, dtype=np.int64)
         bd = np.empty(k + 1, dtype=np.float64)
         bi = np.zeros(k + 1, dtype=np.int64)
+        # the k + 1 distinct nodes the last position picked (any nodes; row L) and the last
+        # restricted pick of each label (rows < L): bounds for the next position's pick
+        prev = np.zeros((L + 1, k + 1), dtype=np.int64)
+        have = np.zeros(L + 1, dtype=np.bool_)
         for i in range(c * chunk, min(V, (c + 1) * chunk)):
             vx, vy, vz = v[i, 0], v[i, 1], v[i, 2]
-            for attempt in range(2):
-                restrict = use_lab and attempt == 0
-                for m in range(k + 1):
-                    bd[m] = 1e300
-                d_any = 1e300
-                for j in range(N):
-                    d = (vx - g[j, 0]) ** 2 + (vy - g[j, 1]) ** 2 + (vz - g[j, 2]) ** 2
-                    d_any = min(d_any, d)
-                    if restrict and not allowed[vlab[i], glab[j]]:
-                        continue
-                    topk_insert(bd, bi, d, j)
+            for j in range(N):
+                dd[j] = (vx - gx[j]) ** 2 + (vy - gy[j]) ** 2 + (vz - gz[j]) ** 2
+            restrict = use_lab
+            if restrict:
+                lab = vlab[i]
+                _pick(dd, ok[lab], n_ok[lab], _bound(dd, prev, lab, have), bd, bi, cand)
                 # restricted nodes missing or much farther than the nearest node (an occluded limb
-                # has no nodes of its own): fall back to all nodes
-                if not restrict or (bd[k] < 1e300 and bd[0] <= 4.0 * d_any + 1e-12):
-                    break
+                # has no nodes of its own): fall back to all nodes.  bd[0] <= 4 d_any + 1e-12,
+                # d_any the nearest node's dd, holds iff it holds for every node's dd (the test is
+                # monotone in d_any): one branch-free pass, no minimum needed
+                restrict = bd[k] < 1e300
+                if restrict:
+                    b0 = bd[0]
+                    far = 0
+                    for j in range(N):
+                        far |= b0 > 4.0 * dd[j] + 1e-12
+                    restrict = far == 0
+                if restrict:
+                    for m in range(k + 1):
+                        prev[lab, m] = bi[m]
+                    have[lab] = True
+            if not restrict:
+                _pick(dd, None, N, _bound(dd, prev, L, have), bd, bi, cand)
+            if bd[k] < 1e300:
+                for m in range(k + 1):
+                    prev[L, m] = bi[m]
+                have[L] = True
             dmax = max(np.sqrt(bd[k]), 1e-12)
             s = 0.0
             for m in range(k):
@@ -121,36 +203,61 @@ _NOLAB = np.zeros(0, dtype=np.int64)
 _NOALLOW = np.zeros((0, 0), dtype=np.bool_)
 
 
-def blend(g: np.ndarray, v: np.ndarray, k: int, labels=None) -> tuple[np.ndarray, np.ndarray]:
+def _parallel(work: int, parallel: bool | None) -> bool:
+    return work >= PARALLEL_WORK if parallel is None else bool(parallel)
+
+
+def blend(g: np.ndarray, v: np.ndarray, k: int, labels=None, *, parallel: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Nearest-node indices (V, k) and normalised weights (V, k) of positions v (V, 3).
 
-    ``labels`` = (position labels (V,), node labels (N,), allowed (L, L)) or None.
+    ``labels`` = (position labels (V,), node labels (N,), allowed (L, L)) or None.  ``parallel``:
+    None = the parallel kernel above ``PARALLEL_WORK`` (V x N), False = always the serial one
+    (a caller already running one frame a thread), True = always the parallel one; both give
+    the same result bit for bit.
     """
-    fn = _blend_par if len(v) * len(g) >= PARALLEL_WORK else _blend_ser
+    fn = _blend_par if _parallel(len(v) * len(g), parallel) else _blend_ser
     vl, gl, al = labels if labels is not None else (_NOLAB, _NOLAB, _NOALLOW)
     return fn(np.ascontiguousarray(v), g, min(k, len(g) - 1), vl, gl, al)
 
 
-@numba.njit(cache=True, nogil=True)
-def _nearest_segment(v, a, u, inv):
-    """Index of the nearest segment (a, a + u) of each position v (V, 3)."""
+def _nearest_segment_impl(v, a, u, inv):
+    """Index of the nearest segment (a, a + u) of each position v (V, 3).
+
+    Segment by segment over all positions (a loop the compiler vectorises); a later segment
+    wins only when strictly nearer, so of equally near segments the first one wins.
+    """
     V = v.shape[0]
     out = np.zeros(V, dtype=np.int64)
+    best = np.empty(V, dtype=np.float64)
+    px = np.empty(V, dtype=np.float64)
+    py = np.empty(V, dtype=np.float64)
+    pz = np.empty(V, dtype=np.float64)
     for i in range(V):
-        best = 1e300
-        for s in range(a.shape[0]):
-            wx = v[i, 0] - a[s, 0]
-            wy = v[i, 1] - a[s, 1]
-            wz = v[i, 2] - a[s, 2]
-            t = min(max((wx * u[s, 0] + wy * u[s, 1] + wz * u[s, 2]) * inv[s], 0.0), 1.0)
-            dx = wx - t * u[s, 0]
-            dy = wy - t * u[s, 1]
-            dz = wz - t * u[s, 2]
+        best[i] = 1e300
+        px[i] = v[i, 0]
+        py[i] = v[i, 1]
+        pz[i] = v[i, 2]
+    for s in range(a.shape[0]):
+        ax, ay, az = a[s, 0], a[s, 1], a[s, 2]
+        ux, uy, uz = u[s, 0], u[s, 1], u[s, 2]
+        iv = inv[s]
+        for i in range(V):
+            wx = px[i] - ax
+            wy = py[i] - ay
+            wz = pz[i] - az
+            t = min(max((wx * ux + wy * uy + wz * uz) * iv, 0.0), 1.0)
+            dx = wx - t * ux
+            dy = wy - t * uy
+            dz = wz - t * uz
             d = dx * dx + dy * dy + dz * dz
-            if d < best:
-                best = d
-                out[i] = s
+            b = best[i]
+            c = d < b
+            best[i] = d if c else b
+            out[i] = s if c else out[i]
     return out
+
+
+_nearest_segment = numba.njit(cache=True, nogil=True)(_nearest_segment_impl)
 
 
 def bone_labels(joints: np.ndarray, bones: np.ndarray):
@@ -198,7 +305,12 @@ _apply_par = numba.njit(parallel=True, cache=True, nogil=True)(_apply_impl)
 _apply_ser = numba.njit(parallel=False, cache=True, nogil=True)(_apply_impl)
 
 
-def apply_maps(v: np.ndarray, g: np.ndarray, R: np.ndarray, t: np.ndarray, idx: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Deform positions v (V, 3) through their blended node maps: sum_m w_m [R (v - g) + g + t]."""
-    fn = _apply_par if len(v) * 50 >= PARALLEL_WORK else _apply_ser
+def apply_maps(
+    v: np.ndarray, g: np.ndarray, R: np.ndarray, t: np.ndarray, idx: np.ndarray, w: np.ndarray, *, parallel: bool | None = None
+) -> np.ndarray:
+    """Deform positions v (V, 3) through their blended node maps: sum_m w_m [R (v - g) + g + t].
+
+    ``parallel`` as in ``blend`` (None: parallel above ``PARALLEL_WORK`` / 50 positions).
+    """
+    fn = _apply_par if _parallel(len(v) * 50, parallel) else _apply_ser
     return fn(np.ascontiguousarray(v), g, np.ascontiguousarray(R), np.ascontiguousarray(t), idx, w)

@@ -3,7 +3,10 @@
 
 * the pruned exemplar search picks the same best exemplars as a full coarse grid;
 * the frame solver of Embedded Deformation solves the normal equations as scipy does, Newton
-  matrices that are not positive definite included, and says so for a singular one.
+  matrices that are not positive definite included, and says so for a singular one;
+* the deformation graph's blending and bone labeller give, bit for bit, what a full numpy scan
+  gives: equally distant nodes and equally near bones to the earlier one, labels with too few
+  (or too distant) nodes falling back to all nodes, serial and parallel kernels alike.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from kinegraph.motion.clouds import exemplar_index, fit_error, fit_kernels, fitting
+from kinegraph.motion.clouds import deform_graph, exemplar_index, fit_error, fit_kernels, fitting
 from kinegraph.motion.params import preset
 
 
@@ -97,3 +100,112 @@ def test_frame_solver_matches_a_direct_sparse_solve(prepared):
     empty = deform_ldl.SPDSolver(zero + sp.identity(solver.n, format="csr") * 0.0, bi, bi.transpose(0, 2, 1))
     with pytest.raises(RuntimeError, match="singular"):
         empty.solve(np.zeros_like(caught[0][1]), 0.0, np.ones(solver.n))
+
+
+def _sq(v, g):
+    """(V, N) squared distances, summed in the kernels' order."""
+    v = np.asarray(v, np.float64)
+    return (v[:, None, 0] - g[None, :, 0]) ** 2 + (v[:, None, 1] - g[None, :, 1]) ** 2 + (v[:, None, 2] - g[None, :, 2]) ** 2
+
+
+def _blend_reference(g, v, k, labels=None):
+    k = min(k, len(g) - 1)
+    D = _sq(v, g)
+    idx = np.zeros((len(v), k), np.int64)
+    w = np.zeros((len(v), k))
+    for i, d in enumerate(D):
+        js = np.arange(len(g))
+        if labels is not None:
+            vl, gl, al = labels
+            mine = js[al[vl[i], gl]]
+            o = mine[np.argsort(d[mine], kind="stable")][: k + 1]  # ties: the earlier node
+            if len(o) == k + 1 and d[o[0]] <= 4.0 * d.min() + 1e-12:
+                js = o
+        o = js[np.argsort(d[js], kind="stable")][: k + 1]
+        dmax = max(np.sqrt(d[o[k]]), 1e-12)
+        x = [(1.0 - np.sqrt(d[j]) / dmax) ** 2 for j in o[:k]]
+        s = 0.0
+        for xm in x:
+            s += xm
+        idx[i] = o[:k]
+        w[i] = [xm / s if s > 0 else 1.0 / k for xm in x]
+    return idx, w
+
+
+def _tied_nodes_and_points(rng):
+    """Nodes on a unit grid (some twice) and points on a half grid: many exactly equal distances."""
+    g = np.stack(np.meshgrid(np.arange(5.0), np.arange(5.0), np.arange(4.0), indexing="ij"), -1).reshape(-1, 3)
+    g = np.concatenate([g, g[[7, 33, 61]]])  # a few nodes twice: equal distances, later index
+    g = g[rng.permutation(len(g))]
+    v = rng.integers(-2, 11, size=(3000, 3)) * 0.5
+    v = v[np.lexsort(v.T[::-1])]  # neighbours in order (the kernel's bound from the last pick)...
+    v[::5] = v[rng.permutation(len(v))[: len(v[::5])]]  # ...and some jumps
+    return g, v.astype(np.float32)
+
+
+@pytest.mark.parametrize("with_labels", [False, True])
+def test_blend_matches_a_full_scan_ties_and_fallbacks_included(with_labels):
+    rng = np.random.default_rng(5)
+    g, v = _tied_nodes_and_points(rng)
+    labels = None
+    if with_labels:
+        L = 6
+        gl = rng.integers(0, L, len(g))
+        gl[gl == 5] = 4
+        gl[:2] = 5  # label 5 has two nodes: fewer than k + 1, its positions use all nodes
+        al = rng.random((L, L)) < 0.3
+        al = al | al.T | np.eye(L, dtype=bool)
+        al[5, :5] = al[:5, 5] = False
+        al[3] = False
+        al[3, 3] = True
+        far = np.flatnonzero(gl == 3)
+        g[far] += 40.0  # label 3's nodes far from its positions: the 4 x d_any rule falls back
+        labels = (rng.integers(0, L, len(v)), gl, al)
+    ref = _blend_reference(g, v, 4, labels)
+    if with_labels:  # both fallbacks happen, and restricted picks too
+        vl = labels[0]
+        assert (vl == 5).any() and (vl == 3).any() and not np.isin(ref[0][vl == 3], far).any()
+    assert (np.diff(np.sort(_sq(v, g), axis=1)[:, :6], axis=1) == 0).any(axis=1).mean() > 0.3, "many ties"
+    for parallel in (False, True):
+        idx, w = deform_graph.blend(g, v, 4, labels, parallel=parallel)
+        np.testing.assert_array_equal(idx, ref[0])
+        np.testing.assert_array_equal(w.view(np.int64), ref[1].view(np.int64))  # bit for bit
+    idx, w = deform_graph.blend(g, v, 4, labels)
+    np.testing.assert_array_equal(idx, ref[0])
+    # few nodes: k shrinks to N - 1
+    np.testing.assert_array_equal(deform_graph.blend(g[:3], v, 4)[0], _blend_reference(g[:3], v, 4)[0])
+
+
+def test_bone_labels_pick_the_first_of_equally_near_bones():
+    rng = np.random.default_rng(8)
+    joints = rng.normal(size=(8, 3))
+    joints[6] = joints[5]  # a bone of zero length
+    bones = np.array([[0, 1], [1, 2], [2, 3], [1, 4], [4, 5], [5, 6], [0, 1], [3, 7], [2, 3]], np.int64)
+    label, share = deform_graph.bone_labels(joints, bones)
+    v = np.concatenate([rng.normal(size=(5000, 3)), joints, (joints[0] + joints[1])[None] / 2])
+    a = joints[bones[:, 0]]
+    u = joints[bones[:, 1]] - a
+    uu = (u * u).sum(1)
+    inv = np.where(uu > 0, 1.0 / np.where(uu > 0, uu, 1.0), 0.0)
+    wv = v[:, None, :] - a[None]
+    t = np.minimum(np.maximum((wv[..., 0] * u[:, 0] + wv[..., 1] * u[:, 1] + wv[..., 2] * u[:, 2]) * inv, 0.0), 1.0)
+    dv = wv - t[..., None] * u[None]
+    d = dv[..., 0] * dv[..., 0] + dv[..., 1] * dv[..., 1] + dv[..., 2] * dv[..., 2]
+    ref = np.argmin(d, axis=1)  # the first of equal minima
+    got = label(v)
+    np.testing.assert_array_equal(got, ref)
+    assert (got == 0).any() and not (got == 6).any() and not (got == 8).any(), "duplicated bones: the first wins"
+    assert share[0, 6] and share[0, 1] and not share[0, 7]
+
+
+def test_apply_maps_serial_and_parallel_agree():
+    rng = np.random.default_rng(2)
+    g, v = _tied_nodes_and_points(rng)
+    idx, w = deform_graph.blend(g, v, 4)
+    R = np.eye(3) + 0.1 * rng.normal(size=(len(g), 3, 3))
+    t = rng.normal(size=(len(g), 3))
+    ser = deform_graph.apply_maps(v, g, R, t, idx, w, parallel=False)
+    np.testing.assert_array_equal(ser, deform_graph.apply_maps(v, g, R, t, idx, w, parallel=True))
+    np.testing.assert_array_equal(ser, deform_graph.apply_maps(v, g, R, t, idx, w))
+    ref = np.einsum("vm,vmrc,vmc->vr", w, R[idx], v[:, None, :] - g[idx]) + np.einsum("vm,vmr->vr", w, g[idx] + t[idx])
+    assert np.abs(ser - ref).max() < 1e-9
