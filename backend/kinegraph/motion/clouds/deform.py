@@ -248,18 +248,32 @@ def edge_distortion(before: np.ndarray, after: np.ndarray, *, n_points: int = 20
     ndarray of shape (E,), float64
         |l' - l| / l for every measured edge.
     """
-    before = np.asarray(before, dtype=np.float64)
-    after = np.asarray(after, dtype=np.float64)
+    before = np.asarray(before)
+    after = np.asarray(after)
     if before.shape != after.shape or before.ndim != 2 or before.shape[1] != 3:
         raise ValueError(f"before and after must have the same shape (P, 3), got {before.shape} and {after.shape}")
+    return _edge_change(after, *_edge_neighbours(before, n_points, k))
+
+
+def _edge_neighbours(before: np.ndarray, n_points: int, k: int):
+    """The measured points' stride, their k nearest neighbours (M, k) and edge lengths (M, k) in
+    ``before`` (P, 3) (idx and lengths None below two points): ``edge_distortion``'s half that
+    does not depend on where the points went."""
+    before = np.asarray(before, dtype=np.float64)
     step = max(1, -(-len(before) // n_points)) if n_points else 1
-    b, a = before[::step], after[::step]
+    b = before[::step]
     if len(b) < 2:
+        return step, None, None
+    dist, idx = cKDTree(b).query(b, k=min(k, len(b) - 1) + 1)
+    return step, idx[:, 1:], dist[:, 1:]
+
+
+def _edge_change(after: np.ndarray, step: int, idx, l0) -> np.ndarray:
+    """|l' - l| / l of the edges ``_edge_neighbours`` found, the points moved to ``after``."""
+    if idx is None:
         return np.zeros(0)
-    k = min(k, len(b) - 1)
-    dist, idx = cKDTree(b).query(b, k=k + 1)
-    l0 = dist[:, 1:]
-    l1 = np.linalg.norm(a[idx[:, 1:]] - a[:, None, :], axis=2)
+    a = np.asarray(after, dtype=np.float64)[::step]
+    l1 = np.linalg.norm(a[idx] - a[:, None, :], axis=2)
     keep = l0 > 1e-9
     return (np.abs(l1 - l0)[keep] / l0[keep]).ravel()
 
@@ -337,6 +351,8 @@ class DeformFrame:
         self.reach = reach
         self.diag_lin = A_lin.diagonal()
         self.solver = SPDSolver(A_lin, bi, bj)
+        # the edges whose change of length measures distortion, found once for every target
+        self.edges = _edge_neighbours(pts, params.distortion_points, params.distortion_neighbors) if params.distortion_points else None
         self.pts, self.h, self.g, self.hidx, self.hw, self.params = pts, h, g, hidx, hw, params
 
     def deform(self, handles_dst: np.ndarray) -> tuple[np.ndarray, DeformReport]:
@@ -421,7 +437,7 @@ class DeformFrame:
         rr, _ = _rot_terms(x)
         rl = Jl @ x.ravel() + cl
         if params.distortion_points:
-            dist = edge_distortion(pts, out, n_points=params.distortion_points, k=params.distortion_neighbors)
+            dist = _edge_change(out, *self.edges)
             dmean = float(dist.mean()) if dist.size else float("nan")
             dp95 = float(np.percentile(dist, 95)) if dist.size else float("nan")
         else:
