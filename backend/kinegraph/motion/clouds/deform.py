@@ -15,9 +15,10 @@ Sumner, Schmid and Pauly, "Embedded Deformation for Shape Manipulation" (SIGGRAP
   (neighbouring maps agree);
   E_con = sum_l || v~(h_l) - q_l ||^2  (each handle h_l, deformed through the same node blending,
   reaches its target q_l);
-* E = w_rot E_rot + w_reg E_reg + w_con E_con, minimised by Gauss-Newton on sparse normal
-  equations (scipy.sparse; a sparse Cholesky factorisation, ``deform_ldl.SPDSolver``).  E_reg and E_con are linear in the unknowns, so their part
-  of J^T J is assembled once; only the 9x9 blocks of E_rot change per iteration.
+* E = w_rot E_rot + w_reg E_reg + w_con E_con, minimised by Gauss-Newton with Levenberg damping
+  (``deform_gn``, compiled) on sparse normal equations (an L D L^T factorisation in node
+  blocks, ``deform_ldl.SPDSolver``).  E_reg and E_con are linear in the unknowns, so their
+  part of J^T J is assembled once a cloud; only the 9x9 blocks of E_rot change per iteration.
 
 For a spliced frame the handles are the captured skeleton's joints and points sampled along its
 bones; their targets are the same places on the spliced skeleton (``skeleton_handles``).
@@ -33,6 +34,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from kinegraph.motion.clouds.deform_graph import apply_maps, blend, bone_labels, node_reach, sample_nodes
+from kinegraph.motion.clouds.deform_gn import STOPS, gauss_newton, rot_hessians, rot_terms
 from kinegraph.motion.clouds.deform_ldl import SPDSolver
 from kinegraph.motion.joints import KINECT_V1_BONES
 from kinegraph.motion.params import DeformParams
@@ -143,40 +145,7 @@ def _linear_constant(g, hidx, hw, q, c_reg, params):
     return np.concatenate([c_reg, np.sqrt(params.w_con) * c_con.ravel()])
 
 
-def _rot_terms(x: np.ndarray):
-    """E_rot residuals (N, 6) and their Jacobians (N, 6, 9) w.r.t. the columns of each R."""
-    c1, c2, c3 = x[:, 0:3], x[:, 3:6], x[:, 6:9]
-    N = len(x)
-    r = np.stack(
-        [
-            (c1 * c2).sum(1), (c1 * c3).sum(1), (c2 * c3).sum(1),
-            (c1 * c1).sum(1) - 1, (c2 * c2).sum(1) - 1, (c3 * c3).sum(1) - 1,
-        ],
-        axis=1,
-    )
-    Jr = np.zeros((N, 6, 9))
-    Jr[:, 0, 0:3], Jr[:, 0, 3:6] = c2, c1
-    Jr[:, 1, 0:3], Jr[:, 1, 6:9] = c3, c1
-    Jr[:, 2, 3:6], Jr[:, 2, 6:9] = c3, c2
-    Jr[:, 3, 0:3] = 2 * c1
-    Jr[:, 4, 3:6] = 2 * c2
-    Jr[:, 5, 6:9] = 2 * c3
-    return r, Jr
-
-
-def _rot_hessians() -> np.ndarray:
-    """(6, 9, 9) constant Hessians of the six E_rot residuals of ``_rot_terms`` w.r.t. (c1, c2, c3)."""
-    H = np.zeros((6, 9, 9))
-    eye = np.eye(3)
-    for a, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):  # c_i . c_j
-        H[a, 3 * i : 3 * i + 3, 3 * j : 3 * j + 3] = eye
-        H[a, 3 * j : 3 * j + 3, 3 * i : 3 * i + 3] = eye
-    for a in range(3):  # c_a . c_a - 1
-        H[3 + a, 3 * a : 3 * a + 3, 3 * a : 3 * a + 3] = 2.0 * eye
-    return H
-
-
-_ROT_HESS = _rot_hessians()
+_ROT_HESS = rot_hessians()
 
 
 def _unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -337,10 +306,6 @@ class DeformFrame:
         self.Jl, self.c_reg, self.n_reg = _linear_jacobian(g, edges, hidx, hw, h, params)
         A_lin = (self.Jl.T @ self.Jl).tocsr()
         self.A_lin = A_lin
-        # block-diagonal pattern of the E_rot normal equations (9x9 per node, on R entries)
-        bi = (12 * np.arange(N))[:, None, None] + np.arange(9)[None, :, None] + np.zeros((1, 1, 9), np.int64)
-        bj = bi.transpose(0, 2, 1)
-        self.rcols = (12 * np.arange(N))[:, None] + np.arange(9)
 
         # points follow the same nodes whatever the maps: blend them once, and bound how far a step
         # moves any point by how far each node reaches
@@ -350,7 +315,7 @@ class DeformFrame:
         node_reach(h, g, hidx, reach)
         self.reach = reach
         self.diag_lin = A_lin.diagonal()
-        self.solver = SPDSolver(A_lin, bi, bj)
+        self.solver = SPDSolver(A_lin)
         # the edges whose change of length measures distortion, found once for every target
         self.edges = _edge_neighbours(pts, params.distortion_points, params.distortion_neighbors) if params.distortion_points else None
         self.pts, self.h, self.g, self.hidx, self.hw, self.params = pts, h, g, hidx, hw, params
@@ -364,77 +329,34 @@ class DeformFrame:
         if not np.isfinite(q).all():
             raise ValueError("points and handles must be finite (no NaN or infinite coordinates)")
         N = len(g)
-        Jl, reach, rcols, solver = self.Jl, self.reach, self.rcols, self.solver
+        Jl, solver = self.Jl, self.solver
         cl = _linear_constant(g, self.hidx, self.hw, q, self.c_reg, params)
-        A_lin = self.A_lin
         b_lin = Jl.T @ cl
-
         x = np.zeros((N, 12))
         x[:, [0, 4, 8]] = 1.0  # R = I, t = 0
-
-        def energy(x):
-            rr, _ = _rot_terms(x)
-            rl = Jl @ x.ravel() + cl
-            return params.w_rot * (rr**2).sum() + (rl**2).sum(), rr, rl
-
-        e_prev, _, _ = energy(x)
-        lam = params.damping
-        its = 0
-        stop = "iterations"
-        last_step = 0.0
-        step_tol = params.step_tolerance
-        newton = False
-        while its < params.iterations:
-            its += 1
-            rr, Jr = _rot_terms(x)
-            JtJ = np.einsum("nai,naj->nij", Jr, Jr) * params.w_rot
-            Jtr = np.einsum("nai,na->ni", Jr, rr) * params.w_rot
-            H = JtJ + np.einsum("na,aij->nij", rr, _ROT_HESS) * params.w_rot if newton else JtJ
-            grad = A_lin @ x.ravel() + b_lin
-            grad[rcols] += Jtr
-            # SPD system: sparse L D L^T in node blocks, the ordering and the factor's pattern
-            # found once a cloud (``SPDSolver``; SuperLU with a symmetric ordering took 10-25 ms a
-            # solve for the same result to rounding); refactored every iteration (reusing one
-            # factorisation as a CG preconditioner cost more)
-            try:
-                delta = solver.solve(H, lam, -grad).reshape(N, 12)
-            except RuntimeError:  # only a Newton matrix can be singular (Gauss-Newton's is positive definite)
-                if not newton:
-                    raise
-                lam = max(lam, 1e-6) * 10.0
-                continue
-            # no point or handle moves further than this (a point's move blends its nodes' moves)
-            step = float((np.linalg.norm(delta[:, 9:], axis=1) + np.linalg.norm(delta[:, :9], axis=1) * reach).max())
-            x_new = x + delta
-            e, _, _ = energy(x_new)
-            if not e <= e_prev:  # overshoot (large rotations): damp more and retry (Levenberg-Marquardt)
-                if step_tol > 0 and step <= step_tol:  # a step that moves nothing and still does not help: at the minimum
-                    stop = "step"
-                    break
-                lam = max(lam, 1e-6) * 10.0
-                continue
-            small = step_tol > 0 and step <= step_tol
-            if small:  # a step shrunk by heavy damping (after rejected steps) says nothing about convergence
-                d = self.diag_lin.reshape(N, 12).copy()
-                d[:, :9] += np.einsum("nii->ni", JtJ)
-                small = lam <= 1e-2 * d.min()
-            newton = newton or (params.newton_below > 0 and step <= params.newton_below)
-            x, lam, last_step = x_new, max(params.damping, lam / 10.0), step
-            done = e_prev - e <= params.tolerance * max(e_prev, 1e-30)
-            e_prev = e
-            if small:
-                stop = "step"
-                break
-            if done:
-                stop = "energy"
-                break
+        # Gauss-Newton with Levenberg damping, compiled (``deform_gn``): each iteration solves the
+        # SPD normal equations in node blocks (``deform_ldl``; the ordering and the factor's
+        # pattern found once a cloud), damps more and retries a step that raises the energy
+        # (large rotations), and once a step moves no point more than ``newton_below`` adds
+        # E_rot's second-order terms (exact Newton steps; only such a matrix can be singular,
+        # which damps more instead)
+        A = self.A_lin
+        its, stop, last_step, ok = gauss_newton(
+            x, Jl.indptr, Jl.indices, Jl.data, cl, A.indptr, A.indices, A.data, b_lin, self.reach, self.diag_lin,
+            solver.base, solver.step_of, solver.slot, solver.cp, solver.ci, solver.perm, _ROT_HESS,
+            float(params.w_rot), float(params.damping), int(params.iterations), float(params.tolerance),
+            float(params.step_tolerance), float(params.newton_below))
+        if not ok:
+            raise RuntimeError("the normal equations are singular")
+        stop = STOPS[stop]
 
         R, t = _unpack(x)
         pts = self.pts
         out = apply_maps(pts, g, R, t, self.pidx, self.pw)
         hd = apply_maps(h, g, R, t, self.hidx, self.hw)
         res = np.linalg.norm(hd - q, axis=1)
-        rr, _ = _rot_terms(x)
+        rr, Jr = np.empty((N, 6)), np.empty((N, 6, 9))
+        rot_terms(x, rr, Jr)
         rl = Jl @ x.ravel() + cl
         if params.distortion_points:
             dist = _edge_change(out, *self.edges)

@@ -244,24 +244,57 @@ def _node_graph(indptr, indices, n, block):
     return adj
 
 
+@numba.njit(cache=True, nogil=True)
+def factor_solve(base, step_of, slot, cp, ci, perm, blocks, lam, b):
+    """x with ((A_lin + blocks) + lam I) x = b, and ok (False: exactly singular, x undefined).
+
+    ``base`` holds A_lin's blocks in the factor's layout (``SPDSolver``); ``blocks`` (N, R, R)
+    are added to the top-left R x R of each node's own diagonal block (E_rot's 9 x 9 on the
+    entries of R), then ``lam`` to the diagonal: the order scipy.sparse summed them in.
+    """
+    N = step_of.shape[0]
+    R = blocks.shape[1]
+    V = base.copy()
+    for m in range(N):
+        st = step_of[m]
+        for i in range(R):
+            for j in range(R):
+                V[st, i, j] += blocks[m, i, j]
+    for st in range(N):
+        for d in range(BLOCK):
+            V[st, d, d] += lam
+    n = N * BLOCK
+    x = np.empty(n)
+    D, ok = _factor(V, N, cp, ci, slot)
+    if not ok:
+        return x, False
+    bp = np.empty(n)
+    for i in range(n):
+        bp[i] = b[perm[i]]
+    z = _solve(V, D, N, cp, ci, slot, bp)
+    for i in range(n):
+        x[perm[i]] = z[i]
+    return x, True
+
+
 class SPDSolver:
     """Solves (A_lin + blocks + lam I) x = b, the normal equations of one frame's iterations.
 
     Built once a frame: a minimum-degree order of the nodes (each node's 12 unknowns kept
-    together, in their own order), the block pattern of the factor, A_lin's values in it, and
-    where the per-node E_rot blocks (rows ``bi``, columns ``bj``: entries inside a node's own
-    diagonal block) go. An iteration adds its blocks and damping to a copy of those values,
-    factors L D L^T and solves.
+    together, in their own order), the block pattern of the factor and A_lin's values in it.
+    An iteration (``factor_solve``, which the compiled iterations of ``deform_gn`` call) adds
+    the per-node E_rot blocks (N, 9, 9: the top-left of each node's diagonal block, the
+    entries of R) and the damping to a copy of those values, factors L D L^T and solves.
 
     Attributes
     ----------
     A_lin : scipy.sparse.csr_matrix
         The constant part, as given.
     nodes : ndarray of shape (N,), int64
-        The nodes in elimination order.
+        The nodes in elimination order (``step_of`` the inverse: the step of each node).
     """
 
-    def __init__(self, A_lin: sp.csr_matrix, bi: np.ndarray, bj: np.ndarray, block: int = BLOCK):
+    def __init__(self, A_lin: sp.csr_matrix, block: int = BLOCK):
         if block != BLOCK:
             raise ValueError(f"SPDSolver's kernels are compiled for blocks of {BLOCK} unknowns, got {block}")
         n = A_lin.shape[0]
@@ -272,29 +305,17 @@ class SPDSolver:
         lin.sum_duplicates()
         indptr, indices = lin.indptr.astype(np.int64), lin.indices.astype(np.int64)
         self.nodes, reach = _min_degree_fill(_node_graph(indptr, indices, n, block))
-        step_of = np.empty(N, np.int64)
+        self.step_of = step_of = np.empty(N, np.int64)
         step_of[self.nodes] = np.arange(N)
         self.slot, self.cp, self.ci = _block_layout(reach)
         self.base = _scatter_lin(indptr, indices, lin.data.astype(np.float64), step_of, self.slot, N + len(self.ci))
-        rows = np.asarray(bi, dtype=np.int64).ravel()
-        cols = np.asarray(bj, dtype=np.int64).ravel()
-        if not np.array_equal(rows // block, cols // block):
-            raise ValueError("SPDSolver's per-node blocks must lie inside a node's own diagonal block")
-        self._bpos = (step_of[rows // block], rows % block, cols % block)
-        self._bshape = np.shape(bi)
         self.perm = (block * self.nodes[:, None] + np.arange(block)[None, :]).ravel()
         self.A_lin, self.n, self.N = lin, n, N
-        self._diag = np.arange(block)
 
     def solve(self, blocks: np.ndarray, lam: float, b: np.ndarray) -> np.ndarray:
-        """``RuntimeError`` for an exactly singular matrix (as SuperLU said)."""
-        V = self.base.copy()
-        s, r, c = self._bpos
-        V[s, r, c] += np.asarray(blocks, dtype=np.float64).reshape(-1)
-        V[: self.N, self._diag, self._diag] += lam
-        D, ok = _factor(V, self.N, self.cp, self.ci, self.slot)
+        """``factor_solve`` of this frame; ``RuntimeError`` for an exactly singular matrix."""
+        x, ok = factor_solve(self.base, self.step_of, self.slot, self.cp, self.ci, self.perm,
+                             np.ascontiguousarray(blocks, dtype=np.float64), float(lam), np.ascontiguousarray(b, dtype=np.float64))
         if not ok:
             raise RuntimeError("the normal equations are singular")
-        x = np.empty(self.n)
-        x[self.perm] = _solve(V, D, self.N, self.cp, self.ci, self.slot, np.ascontiguousarray(b[self.perm], dtype=np.float64))
         return x

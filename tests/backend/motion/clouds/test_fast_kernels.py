@@ -58,47 +58,134 @@ def test_pruned_exemplar_search_picks_what_the_full_grid_picks(prepared, distanc
     np.testing.assert_array_equal(np.take_along_axis(grid, best, axis=1), vals)
 
 
-def test_frame_solver_matches_a_direct_sparse_solve(prepared):
-    from kinegraph.motion.clouds import deform_ldl, deform_splices
+def _frame(prepared, params):
+    """A real frame's deformation graph (``DeformFrame``) and handle targets 6 frames later."""
+    from kinegraph.motion.clouds.deform import DeformFrame, skeleton_handles
+    from kinegraph.motion.joints import KINECT_V1_BONES
 
     m = prepared[0]
     f = int(np.flatnonzero(m.valid)[40])
-    caught = []
-    real = deform_ldl.SPDSolver.solve
+    mask = m.joint_conf[f] > 0
+    hs, hd = skeleton_handles(m.joints[f], m.joints[f + 6], per_bone=params.bone_samples, mask=mask)
+    bones = np.asarray(KINECT_V1_BONES, np.int64)
+    bones = bones[mask[bones[:, 0]] & mask[bones[:, 1]]]
+    return DeformFrame(np.asarray(m.cloud(f)), hs, params, skeleton=(np.asarray(m.joints[f]), bones)), hd
 
-    def spy(self, blocks, lam, b):
-        x = real(self, blocks, lam, b)
-        caught.append((self, blocks.copy(), lam, b.copy(), x))
-        return x
 
-    deform_ldl.SPDSolver.solve = spy
-    try:
-        deform_splices.deform_frame_cloud(m.cloud(f), m.joints[f], m.joints[f + 6], preset("default").deform, mask=m.joint_conf[f] > 0)
-    finally:
-        deform_ldl.SPDSolver.solve = real
-    assert caught
-    for solver, blocks, lam, b, x in caught:
-        n = solver.n
-        N = n // 12
-        bi = (12 * np.arange(N))[:, None, None] + np.arange(9)[None, :, None] + np.zeros((1, 1, 9), np.int64)
-        B = sp.csr_matrix((blocks.ravel(), (bi.ravel(), bi.transpose(0, 2, 1).ravel())), shape=(n, n))
-        lin = solver.A_lin
-        A = lin + B + lam * sp.identity(n)
-        ref = spsolve(A.tocsc(), b)
-        assert np.abs(x - ref).max() <= 1e-9 * max(1.0, np.abs(ref).max())
-        # an indefinite matrix (a Newton step far from the minimum) is solved too, without pivoting
-        flip = blocks.copy()
-        flip[:, 0, 0] = -3.0 * np.abs(flip[:, 0, 0]) - 1.0
-        xi = solver.solve(flip, lam, b)
-        Bi = sp.csr_matrix((flip.ravel(), (bi.ravel(), bi.transpose(0, 2, 1).ravel())), shape=(n, n))
-        Ai = (lin + Bi + lam * sp.identity(n)).tocsc()
-        assert np.abs(Ai @ xi - b).max() <= 1e-8 * max(1.0, np.abs(b).max())
-    # a singular matrix: RuntimeError, as SuperLU raised (embedded_deform damps more and retries)
-    solver = caught[0][0]
-    zero = sp.csr_matrix((solver.n, solver.n))
-    empty = deform_ldl.SPDSolver(zero + sp.identity(solver.n, format="csr") * 0.0, bi, bi.transpose(0, 2, 1))
+def test_frame_solver_matches_a_direct_sparse_solve(prepared):
+    from kinegraph.motion.clouds import deform_ldl
+    from kinegraph.motion.clouds.deform_gn import rot_terms
+
+    frame, _ = _frame(prepared, preset("default").deform)
+    solver = frame.solver
+    n = solver.n
+    N = n // 12
+    rng = np.random.default_rng(0)
+    # E_rot's blocks at maps near the identity (as in the iterations), damping, a right-hand side
+    x = np.zeros((N, 12))
+    x[:, [0, 4, 8]] = 1.0
+    x += rng.normal(0, 0.05, x.shape)
+    r, J = np.empty((N, 6)), np.empty((N, 6, 9))
+    rot_terms(x, r, J)
+    blocks = np.einsum("nai,naj->nij", J, J)
+    lam, b = 1e-6, rng.normal(size=n)
+    bi = (12 * np.arange(N))[:, None, None] + np.arange(9)[None, :, None] + np.zeros((1, 1, 9), np.int64)
+    bj = bi.transpose(0, 2, 1)
+
+    def matrix(bl):
+        B = sp.csr_matrix((bl.ravel(), (bi.ravel(), bj.ravel())), shape=(n, n))
+        return (solver.A_lin + B + lam * sp.identity(n)).tocsc()
+
+    xs = solver.solve(blocks, lam, b)
+    ref = spsolve(matrix(blocks), b)
+    assert np.abs(xs - ref).max() <= 1e-9 * max(1.0, np.abs(ref).max())
+    # an indefinite matrix (a Newton step far from the minimum) is solved too, without pivoting
+    flip = blocks.copy()
+    flip[:, 0, 0] = -3.0 * np.abs(flip[:, 0, 0]) - 1.0
+    xi = solver.solve(flip, lam, b)
+    assert np.abs(matrix(flip) @ xi - b).max() <= 1e-8 * max(1.0, np.abs(b).max())
+    # a singular matrix: RuntimeError, as SuperLU raised (the iterations damp more and retry)
+    empty = deform_ldl.SPDSolver(sp.csr_matrix((n, n)))
     with pytest.raises(RuntimeError, match="singular"):
-        empty.solve(np.zeros_like(caught[0][1]), 0.0, np.ones(solver.n))
+        empty.solve(np.zeros_like(blocks), 0.0, np.ones(n))
+
+
+def _reference_iterations(frame, q, params):
+    """The Gauss-Newton / Levenberg-Marquardt loop of ``DeformFrame.deform`` in plain numpy and
+    scipy.sparse (as it was written before it was compiled): maps, iterations, stop."""
+    from kinegraph.motion.clouds.deform import _linear_constant
+    from kinegraph.motion.clouds.deform_gn import rot_hessians, rot_terms
+
+    N = len(frame.g)
+    Jl, A = frame.Jl, frame.A_lin
+    cl = _linear_constant(frame.g, frame.hidx, frame.hw, q, frame.c_reg, params)
+    b_lin = Jl.T @ cl
+    rcols = (12 * np.arange(N))[:, None] + np.arange(9)
+    hess = rot_hessians()
+
+    def terms(x):
+        r, J = np.empty((N, 6)), np.empty((N, 6, 9))
+        rot_terms(x, r, J)
+        return r, J
+
+    def energy(x):
+        r, _ = terms(x)
+        return params.w_rot * (r**2).sum() + ((Jl @ x.ravel() + cl) ** 2).sum()
+
+    x = np.zeros((N, 12))
+    x[:, [0, 4, 8]] = 1.0
+    e_prev, lam, its, stop, newton = energy(x), params.damping, 0, "iterations", False
+    while its < params.iterations:
+        its += 1
+        r, J = terms(x)
+        JtJ = np.einsum("nai,naj->nij", J, J) * params.w_rot
+        H = JtJ + np.einsum("na,aij->nij", r, hess) * params.w_rot if newton else JtJ
+        grad = A @ x.ravel() + b_lin
+        grad[rcols] += np.einsum("nai,na->ni", J, r) * params.w_rot
+        try:
+            delta = frame.solver.solve(H, lam, -grad).reshape(N, 12)
+        except RuntimeError:
+            lam = max(lam, 1e-6) * 10.0
+            continue
+        step = float((np.linalg.norm(delta[:, 9:], axis=1) + np.linalg.norm(delta[:, :9], axis=1) * frame.reach).max())
+        e = energy(x + delta)
+        if not e <= e_prev:
+            if params.step_tolerance > 0 and step <= params.step_tolerance:
+                stop = "step"
+                break
+            lam = max(lam, 1e-6) * 10.0
+            continue
+        small = params.step_tolerance > 0 and step <= params.step_tolerance
+        if small:
+            d = frame.diag_lin.reshape(N, 12).copy()
+            d[:, :9] += np.einsum("nii->ni", JtJ)
+            small = lam <= 1e-2 * d.min()
+        newton = newton or (params.newton_below > 0 and step <= params.newton_below)
+        x, lam = x + delta, max(params.damping, lam / 10.0)
+        done = e_prev - e <= params.tolerance * max(e_prev, 1e-30)
+        e_prev = e
+        if small or done:
+            stop = "step" if small else "energy"
+            break
+    return x, its, stop
+
+
+@pytest.mark.parametrize("name", ["default", "paper"])
+def test_compiled_iterations_follow_the_numpy_loop(prepared, name):
+    # the product's three capped iterations, and the paper's run to convergence with Newton steps
+    from kinegraph.motion.clouds.deform import _unpack
+    from kinegraph.motion.clouds.deform_graph import apply_maps
+
+    params = preset(name).deform
+    frame, q = _frame(prepared, params)
+    x_ref, its_ref, stop_ref = _reference_iterations(frame, q, params)
+    out, rep = frame.deform(q)
+    assert (rep.iterations, rep.stop) == (its_ref, stop_ref)
+    R, t = _unpack(x_ref)
+    ref = apply_maps(frame.pts, frame.g, R, t, frame.pidx, frame.pw).astype(np.float32)
+    assert np.abs(out - ref).max() <= 1e-6  # metres: the sums' rounding, not the method
+    if name == "paper":
+        assert rep.iterations > 3 and rep.stop != "iterations"
 
 
 def _sq(v, g):
