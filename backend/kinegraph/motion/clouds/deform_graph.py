@@ -23,17 +23,25 @@ import numpy as np
 from kinegraph.motion.clouds.topk import topk_insert
 from kinegraph.motion.params import DeformParams
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _farthest_points(pts, n):
-    """Indices of ``n`` farthest-point samples of pts (M, 3), starting next to the centroid."""
+    """Indices of ``n`` farthest-point samples of pts (M, 3), starting next to the centroid.
+
+    Each step lowers every point's squared distance to the samples in one branch-free loop (the
+    compiler vectorises it), then takes the first point of the largest (0 when all are 0).
+    """
     M = pts.shape[0]
     cx = pts[:, 0].mean()
     cy = pts[:, 1].mean()
     cz = pts[:, 2].mean()
+    px = np.empty(M, dtype=np.float64)
+    py = np.empty(M, dtype=np.float64)
+    pz = np.empty(M, dtype=np.float64)
     d = np.empty(M, dtype=np.float64)
     start = 0
     best = 1e30
     for i in range(M):
+        px[i], py[i], pz[i] = pts[i, 0], pts[i, 1], pts[i, 2]
         e = (pts[i, 0] - cx) ** 2 + (pts[i, 1] - cy) ** 2 + (pts[i, 2] - cz) ** 2
         if e < best:
             best = e
@@ -44,16 +52,18 @@ def _farthest_points(pts, n):
     cur = start
     for s in range(n):
         out[s] = cur
-        px, py, pz = pts[cur, 0], pts[cur, 1], pts[cur, 2]
+        qx, qy, qz = px[cur], py[cur], pz[cur]
         far = 0.0
-        nxt = 0
         for i in range(M):
-            e = (pts[i, 0] - px) ** 2 + (pts[i, 1] - py) ** 2 + (pts[i, 2] - pz) ** 2
-            if e < d[i]:
-                d[i] = e
-            if d[i] > far:
-                far = d[i]
-                nxt = i
+            e = (px[i] - qx) ** 2 + (py[i] - qy) ** 2 + (pz[i] - qz) ** 2
+            d[i] = min(d[i], e)
+            far = max(far, d[i])
+        nxt = 0
+        if far > 0.0:
+            for i in range(M):
+                if d[i] == far:
+                    nxt = i
+                    break
         cur = nxt
     return out
 

@@ -295,3 +295,22 @@ def test_apply_maps_serial_and_parallel_agree():
     np.testing.assert_array_equal(ser, deform_graph.apply_maps(v, g, R, t, idx, w))
     ref = np.einsum("vm,vmrc,vmc->vr", w, R[idx], v[:, None, :] - g[idx]) + np.einsum("vm,vmr->vr", w, g[idx] + t[idx])
     assert np.abs(ser - ref).max() < 1e-9
+
+
+def test_farthest_points_match_a_numpy_reference_ties_included():
+    from kinegraph.motion.clouds.deform_graph import _farthest_points
+
+    def reference(p, n):
+        d = np.full(len(p), 1e30)
+        cur = int(np.argmin(((p - p.mean(axis=0)) ** 2).sum(axis=1)))
+        out = []
+        for _ in range(n):
+            out.append(cur)
+            d = np.minimum(d, ((p - p[cur]) ** 2).sum(axis=1))
+            cur = int(np.argmax(d)) if d.max() > 0 else 0  # the first of equally far points
+        return np.array(out)
+
+    grid = np.stack(np.meshgrid(np.arange(6.0), np.arange(5.0), np.arange(3.0)), -1).reshape(-1, 3)  # many exact ties
+    rng = np.random.default_rng(3)
+    for p, n in ((grid, 40), (rng.normal(size=(700, 3)), 100), (np.zeros((20, 3)), 5), (np.repeat(grid[:4], 3, axis=0), 12)):
+        np.testing.assert_array_equal(_farthest_points(np.ascontiguousarray(p), n), reference(p, n))
