@@ -22,6 +22,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from scipy.spatial import cKDTree
 
+from kinegraph.motion.clouds.streamed import release
 from kinegraph.motion.types import Motion
 
 __all__ = [
@@ -329,11 +330,25 @@ def cloud_quality(
     # junctions two at a time: the k-d trees (scipy) and the fit kernels (numba) run without the
     # GIL; results in junction order, the same figures as one at a time
     pairs = list(zip(splices, clouds))
+    per: list[dict | None] = []
+    touched: set[int] = set()
+
+    def collect(results) -> None:
+        # mapped clouds (streamed.py): the pages read go back every 32 junctions, not at the end
+        for (s, _), item in zip(pairs, results):
+            per.append(item)
+            if s is not None:
+                touched.update([int(s.source), int(s.target), *np.asarray(s.replaced).reshape(-1, 2)[:, 0].tolist()])
+            if len(per) % 32 == 0:
+                for mi in touched:
+                    release(motions[mi])
+                touched.clear()
+
     if len(pairs) >= 8:
         with ThreadPoolExecutor(max_workers=2) as pool:
-            per: list[dict | None] = list(pool.map(junction, pairs))
+            collect(pool.map(junction, pairs))
     else:
-        per = [junction(p) for p in pairs]
+        collect(junction(p) for p in pairs)
     done = [item for item in per if item is not None]
     gb = [i["shape_gap_before"] for i in done]
     ga = [i["shape_gap_after"] for i in done]

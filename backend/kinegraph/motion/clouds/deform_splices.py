@@ -17,8 +17,13 @@ import numpy as np
 
 from kinegraph.motion.cancel import check
 from kinegraph.motion.clouds.deform import DeformFrame, DeformReport, skeleton_handles
+from kinegraph.motion.clouds.streamed import release
 from kinegraph.motion.joints import KINECT_V1_BONES
 from kinegraph.motion.params import DeformParams
+
+#: captured frames deformed between two releases of the mapped clouds' pages (about 300 kB a
+#: 20,000-point frame with colours: 64 frames hold about 20 MB)
+RELEASE_EVERY = 64
 
 __all__ = ["SplicedClouds", "deform_frame_cloud", "deform_frame_cloud_to", "deform_splices"]
 
@@ -130,13 +135,22 @@ def deform_splices(motions, splices, params: DeformParams = DeformParams(), *, p
     results: dict[tuple[int, int], tuple] = {}
     done = total - sum(len(members) for _, members in jobs)
     workers = max(1, min(2, os.cpu_count() or 1, len(jobs)))
+    touched: set[int] = set()
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        for (_, members), res in zip(jobs, pool.map(one, jobs)):  # in order: progress and results stay deterministic
+        for n_done, ((mf, members), res) in enumerate(zip(jobs, pool.map(one, jobs)), 1):  # in order: deterministic
             for key, r in zip(members, res):
                 results[key] = r
             done += len(members)
             if progress is not None:
                 progress(done, total)
+            # mapped clouds (streamed.py): the pages of the frames read so far go back every
+            # RELEASE_EVERY frames, not at the end of the stage (a frame the other thread is
+            # reading is paged in again from the page cache)
+            touched.add(mf[0])
+            if n_done % RELEASE_EVERY == 0:
+                for mi in touched:
+                    release(motions[mi])
+                touched.clear()
     out: list[SplicedClouds | None] = []
     for si, s in enumerate(splices):
         rep = np.asarray(s.replaced)

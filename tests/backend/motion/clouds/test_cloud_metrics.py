@@ -85,6 +85,26 @@ def test_a_captured_frame_two_splices_replace_is_deformed_for_each_as_if_alone()
     assert not np.array_equal(both[0].cloud(k0), both[1].cloud(k1))
 
 
+def test_deformation_and_junction_figures_give_mapped_pages_back_as_they_go(monkeypatch):
+    # streamed clouds: the pages of the frames read go back every RELEASE_EVERY frames (and every
+    # 32 junctions), not only when the stage ends
+    from kinegraph.motion.clouds import cloud_metrics, deform_splices as ds
+
+    motions, sp = _junction(True)
+    A, B = motions
+    splices = [sp] + [make_splice(0, A.joints, A.valid, 10 + i, 1, B.joints, B.valid, 11 + i, 2) for i in range(1, 40)]
+    released = []
+    monkeypatch.setattr(ds, "RELEASE_EVERY", 3)
+    monkeypatch.setattr(ds, "release", lambda m: released.append(m.name))
+    clouds = ds.deform_splices(motions, splices, DeformParams())
+    frames = len({tuple(r) for s in splices for r in np.asarray(s.replaced)})
+    assert len(released) >= frames // 3 and set(released) == {"A", "B"}
+    released.clear()
+    monkeypatch.setattr(cloud_metrics, "release", lambda m: released.append(m.name))
+    cloud_metrics.cloud_quality(motions, None, splices, clouds, [None, None])
+    assert len(released) >= 2 and set(released) == {"A", "B"}
+
+
 def test_splices_touching_motions_without_clouds_get_no_clouds():
     motions, sp = _junction(True)
     bare = Motion.from_joints(motions[1].joints, 30, name="bare")
