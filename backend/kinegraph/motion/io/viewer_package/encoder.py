@@ -4,14 +4,21 @@ A motion contributes the frames the playback model can show (``shown_frames``); 
 loading order (the start motion's loop first, then breadth-first along transitions,
 ``motion_order``), each junction's spliced frames in their own block. ``blocks`` lays out each
 block; the manifest lists them with the motions, transitions, splices and switch latencies.
+
+The blocks are laid out first (which frames, in loading order), then packed on ``workers``
+threads (the numba kernels release the GIL), a few blocks in flight at once so only their
+clouds' pages are resident, and added in loading order: the same bytes as packing them one at a
+time (``workers=1``).
 """
 
 from __future__ import annotations
 
 import json
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from functools import partial
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -162,8 +169,48 @@ def splices_of(result: Any) -> list[SpliceFrames]:
     return out
 
 
+# ---------------------------------------------------------------------------------- packing
+#: threads that pack blocks (the tablet's package is built on a 2-core machine)
+WORKERS = 2
+
+
+def _in_order(jobs: Iterable[Callable[[], Any]], workers: int) -> Iterator[Any]:
+    """Each job's result, in the jobs' order; run on ``workers`` threads with at most
+    ``2 * workers`` jobs submitted and not yet handed back (their inputs are what is resident)."""
+    if workers <= 1:
+        for job in jobs:
+            yield job()
+        return
+    pool = ThreadPoolExecutor(workers, thread_name_prefix="viewer-package")
+    pending: deque = deque()
+    try:
+        for job in jobs:
+            pending.append(pool.submit(job))
+            if len(pending) >= 2 * workers:
+                yield pending.popleft().result()
+        while pending:
+            yield pending.popleft().result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _pack_motion(mo: Motion, first: int, count: int, params: PackageParams) -> tuple[bytes, dict[str, Any], list[float]]:
+    """The block of frames first .. first+count-1 of a motion; its mapped cloud's pages go back after.
+
+    Another thread may be reading the same motion's next block: ``release`` drops the mapping's
+    resident pages, which a reader pages in again from the file (the map is read-only), so it
+    only costs that re-read."""
+    sel = range(first, first + count)
+    clouds = [mo.cloud(f) for f in sel] if mo.has_cloud else None
+    cols = [mo.cloud_colors(f) for f in sel] if mo.colors is not None else None
+    out = pack_frames(mo.joints[first : first + count], clouds, cols, params)
+    release(mo)  # a mapped cloud (motion.streamed): the block's pages go back once it is packed
+    return out
+
+
 # ---------------------------------------------------------------------------------- encoder
-def encode_package(result: Any, *, names: Mapping[str, str] | Sequence[str] | None = None, params: PackageParams = PackageParams()) -> dict[str, bytes]:
+def encode_package(result: Any, *, names: Mapping[str, str] | Sequence[str] | None = None, params: PackageParams = PackageParams(),
+                   workers: int | None = None) -> dict[str, bytes]:
     """Encode a built motion graph as a viewer package.
 
     Parameters
@@ -175,6 +222,8 @@ def encode_package(result: Any, *, names: Mapping[str, str] | Sequence[str] | No
     names : dict of str to str, or sequence of str, optional
         Display names of the motions (by id, or in graph order), e.g. the editor's names.
     params : PackageParams
+    workers : int, optional
+        Threads that pack the blocks (default ``WORKERS``); the bytes do not depend on it.
 
     Returns
     -------
@@ -183,7 +232,7 @@ def encode_package(result: Any, *, names: Mapping[str, str] | Sequence[str] | No
     """
     graph = result.to_json()
     latency = (graph.get("quality") or {}).get("latency")
-    return encode_graph(list(result.motions), graph, splices_of(result), latency=latency, names=names, params=params)
+    return encode_graph(list(result.motions), graph, splices_of(result), latency=latency, names=names, params=params, workers=workers)
 
 
 def encode_graph(
@@ -194,6 +243,7 @@ def encode_graph(
     latency: list[dict[str, Any]] | None = None,
     names: Mapping[str, str] | Sequence[str] | None = None,
     params: PackageParams = PackageParams(),
+    workers: int | None = None,
 ) -> dict[str, bytes]:
     """Encode motions + graph.json + spliced frames (the parts of a GraphResult) as a viewer package.
 
@@ -201,6 +251,9 @@ def encode_graph(
     core's per-pair switch-latency list (graph.json ``quality.latency``); when None it is
     computed with the core's function (``graph_latency``). See ``encode_package`` for the rest.
     """
+    workers = WORKERS if workers is None else int(workers)
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
     if not isinstance(params, PackageParams):
         raise TypeError(f"params must be a PackageParams, got {type(params).__name__}")
     gm = list(graph.get("motions", []))
@@ -256,6 +309,7 @@ def encode_graph(
     blocks: list[dict[str, Any]] = []
     errors: list[float] = []
     splice_block: dict[int, int] = {}
+    plan: list[tuple[dict[str, Any], Callable[[], tuple[bytes, dict[str, Any], list[float]]]]] = []  # (holds, pack), loading order
 
     def add_block(holds: dict[str, Any], data: bytes, table: dict[str, Any], errs: list[float]) -> None:
         name = f"b{len(blocks):03d}.bin"
@@ -266,17 +320,13 @@ def encode_graph(
     def motion_blocks(mid: str, frames: np.ndarray, role: str) -> None:
         mo = by_id[mid]
         runs = _runs(frames, params.frames_per_block)
-        if not blocks and runs and runs[0][1] > params.first_block_frames:  # a small first block
+        if not plan and runs and runs[0][1] > params.first_block_frames:  # a small first block
             f0, c0 = runs[0]
             k = params.first_block_frames
             runs[0:1] = [(f0, k), (f0 + k, c0 - k)]
         for first, count in runs:
-            sel = range(first, first + count)
-            clouds = [mo.cloud(f) for f in sel] if mo.has_cloud else None
-            cols = [mo.cloud_colors(f) for f in sel] if mo.colors is not None else None
-            data, table, errs = pack_frames(mo.joints[first : first + count], clouds, cols, params)
-            add_block({"kind": "motion", "motion": mid, "first": first, "count": count, "role": role}, data, table, errs)
-            release(mo)  # a mapped cloud (motion.streamed): the block's pages go back once it is packed
+            plan.append(({"kind": "motion", "motion": mid, "first": first, "count": count, "role": role},
+                         partial(_pack_motion, mo, first, count, params)))
 
     def add_splice(k: int) -> None:
         if k in splice_block:
@@ -291,9 +341,8 @@ def encode_graph(
             clouds = [sp.points[off[j] : off[j + 1]] for j in range(c)]
             if sp.colors is not None:
                 cols = [sp.colors[off[j] : off[j + 1]] for j in range(c)]
-        data, table, errs = pack_frames(np.asarray(sp.joints, np.float32), clouds, cols, params)
-        splice_block[k] = len(blocks)
-        add_block({"kind": "splice", "splice": k, "count": c}, data, table, errs)
+        splice_block[k] = len(plan)
+        plan.append(({"kind": "splice", "splice": k, "count": c}, partial(pack_frames, np.asarray(sp.joints, np.float32), clouds, cols, params)))
 
     # Loading order: the start motion's loop first, then its loop splice; then, motion by motion in
     # breadth-first order, the splices of the transitions into it, its frames, its loop splice.
@@ -318,6 +367,8 @@ def encode_graph(
             add_splice(by_edge[("loop", mi)])
     for k in range(len(splices)):
         add_splice(k)
+    for k, (data, table, errs) in enumerate(_in_order([pack for _, pack in plan], workers)):
+        add_block(plan[k][0], data, table, errs)
 
     if latency is None:
         latency = graph_latency(playback)
