@@ -55,6 +55,17 @@ class Alignment:
         m[:3, 3] = self.translation
         return m
 
+    def matrix_rows(self) -> tuple[tuple[float, ...], ...]:
+        """``matrix`` as a tuple of 4 rows of Python floats (the same values, built without numpy:
+        a playback model holds one per transition and is rebuilt for every trial graph)."""
+        a, b = [(1, 2), (2, 0), (0, 1)][self.up_axis]
+        c, s = math.cos(self.angle), math.sin(self.angle)
+        m = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+        m[a][a], m[a][b], m[b][a], m[b][b] = c, -s, s, c
+        for i in range(3):
+            m[i][3] = float(self.translation[i])
+        return tuple(tuple(row) for row in m)
+
     def apply(self, points: np.ndarray) -> np.ndarray:
         """Transform points of shape (..., 3); returns a new float32 array."""
         m = self.matrix

@@ -39,6 +39,7 @@ from kinegraph.motion.graph.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
 from kinegraph.motion.graph.playback import model_of
 from kinegraph.motion.graph.quality import accel_reference
+from kinegraph.motion.graph.routes import figures
 from kinegraph.motion.graph.transitions import Query, Transition, motion_ranges, pair_search, seam_after, seam_ok
 
 #: Candidates per loop (the best by the wait they save) tried on the graph's figures in each round
@@ -279,11 +280,10 @@ def add_bridges(
 def _pair_excess(model, a: int, b: int, fps: float, med_target: float, worst_target: float) -> tuple[float, float, float]:
     """How far the pair's median and worst waits to b's first frame exceed the targets (seconds;
     a large number when b cannot be reached), and the two figures."""
-    _, frame, _ = model.tap_waits(a, b)
-    ok = np.isfinite(frame)
-    if not ok.any():
+    k, med, worst = figures(model.tap_waits(a, b)[1])  # median and max of the finite waits, compiled
+    if k == 0:
         return 1e3, np.inf, np.inf
-    med, worst = float(np.median(frame[ok])) / fps, float(frame[ok].max()) / fps
+    med, worst = float(med) / fps, float(worst) / fps
     exc = (max(0.0, med - med_target) if med_target > 0 else 0.0) + (max(0.0, worst - worst_target) if worst_target > 0 else 0.0)
     return exc, med, worst
 
@@ -371,34 +371,37 @@ def add_shortcuts(
         taps = model.taps(a)
         f = np.array([x[0] for x in taps], dtype=np.int64)
         r = np.array([x[1] for x in taps], dtype=np.float64)
-        old = {b: model.tap_waits(a, b)[1] for b in range(M) if b != a}
+        others = [b for b in range(M) if b != a]
+        old = np.stack([model.tap_waits(a, b)[1] for b in others])  # (targets, taps)
+        far = np.where(np.isfinite(old), 0.0, 10.0 * fps)  # what a tap that cannot reach b counts
+        reach = np.isfinite(old)
         scored = []
         for c in range(M):
             if c == a:
                 continue
+            outs = np.array(model.out[c], dtype=np.int64)
+            Gc = np.stack([model.G(b)[outs] for b in others])  # (targets, exits of c)
             for t in cands(a, c):
                 n = t.half_width(params.splice.n)
                 land, span = (t.to_frame + n - 1 if n > 0 else t.to_frame), max(2 * n - 1, 0)
                 lead = model.waits(a, f, t.from_frame - n + 1) + r
-                onward = {}
-                for u in model.out[c]:
-                    onward[u] = model.wait(c, land, model.trans[u].entry)
+                onward = np.array([model.wait(c, land, model.trans[u].entry) for u in model.out[c]], dtype=np.float64)
+                # per target: steps from the bridge's first frame on (its blend, then the best exit)
+                g = span + (np.min(onward[None, :] + Gc, axis=1) if len(outs) else np.full(len(others), np.inf))
+                g[others.index(c)] = float(n)
+                fin = np.isfinite(g)
+                new = np.minimum(old[fin], lead[None, :] + g[fin, None])
+                saved = np.where(reach[fin], old[fin] - new, far[fin]).mean(axis=1)  # per target, over the taps
                 gain = 0.0
-                for b, ob in old.items():
-                    if c == b:
-                        g = float(n)
-                    else:
-                        gb = model.G(b)
-                        g = span + min((w + gb[u] for u, w in onward.items()), default=np.inf)
-                    if np.isfinite(g):
-                        new = np.minimum(ob, lead + g)
-                        gain += float(np.mean(np.where(np.isfinite(ob), ob - new, 10.0 * fps)))
+                for v in saved.tolist():  # summed in target order
+                    gain += v
                 if gain > 0:
                     scored.append((-gain, t.cost, t.target, t.p, t))
         scored.sort(key=lambda x: x[:4])
         return [(-x[0], x[-1]) for x in scored]
 
-    model = model_of(n_frames, loops, trans, params.splice.n)
+    edges: dict = {}  # each transition's playback edge, made once for all the trial models
+    model = model_of(n_frames, loops, trans, params.splice.n, edges=edges)
     total, per = excess_of(model)
     tried: set[int] = set()  # loops whose offers lowered nothing
     while total > 1e-9:
@@ -417,7 +420,7 @@ def add_shortcuts(
         best = None
         for _, _, t in offers[:_TRIALS_PER_ROUND]:
             trial = trans + [t]
-            tmodel = model_of(n_frames, loops, trial, params.splice.n)
+            tmodel = model_of(n_frames, loops, trial, params.splice.n, edges=edges).routes_from(model)
             ttotal, tper = excess_of(tmodel)
             if ttotal < total - 1e-9 and (best is None or ttotal < best[0] - 1e-12):
                 best = (ttotal, tper, trial, tmodel, t)

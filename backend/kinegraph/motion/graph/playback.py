@@ -19,8 +19,10 @@ Symbols: an edge E goes from frame p of motion a to frame q1 of motion b with sp
 edge that lands there); every step shows one frame. All waits are whole numbers of steps.
 
 Pure: numbers in, numbers out; no numpy arrays of frames, no I/O. The route search (Dijkstra over
-transitions, ``routes.dijkstra``) is compiled with numba: a shortcut round plans every target's routes
-on several trial graphs.
+transitions, ``routes.dijkstra``), the waits of many frames at once and the choice at every tap
+moment are compiled with numba (``routes.py``): a shortcut round plans every target's routes on
+several trial graphs. A trial graph is its round's graph with one transition appended;
+``PlaybackModel.routes_from`` then finds its routes from the round's (the same result).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from kinegraph.motion.graph.routes import dijkstra
+from kinegraph.motion.graph.routes import dijkstra, dijkstra_added, loop_steps, tap_choice, wait_grid
 
 __all__ = ["Edge", "PlaybackModel", "model_of", "model_from_graph_json", "INF"]
 
@@ -173,22 +175,15 @@ class PlaybackModel:
 
     def waits(self, m: int, f: np.ndarray, x: int) -> np.ndarray:
         """``wait`` for many standing frames ``f`` at once (float64 array, inf where never)."""
-        f = np.asarray(f, dtype=np.int64)
-        return self._wait_grid(m, f[None, :], np.array([[x]], dtype=np.int64))[0]
+        return self._wait_grid(m, np.asarray(f, dtype=np.int64), np.array([x], dtype=np.int64))[:, 0]
 
     def _wait_grid(self, m: int, f: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """``wait`` broadcast over arrays of standing frames f and entries x (float64)."""
-        ahead = x >= f + 1
-        out = np.where(ahead, (x - f).astype(np.float64), INF)
+        """``wait`` for every standing frame f (rows) and entry x (columns): 1-d int arrays in,
+        (len(f), len(x)) float64 out (compiled, ``routes.wait_grid``)."""
         lp = self.loops[m]
-        cut = lp.q1 if lp is not None else self.lo[m]
-        if lp is not None:
-            loops = ~ahead & (f + 1 <= lp.entry)
-            out = np.where(loops & (x >= lp.land + 1), (x - f + lp.p - lp.q1 + 1).astype(np.float64), out)
-            rest = ~ahead & ~loops
-        else:
-            rest = ~ahead
-        return np.where(rest & (x >= cut + 1), (np.maximum(self.hi[m], f) - f + 1 + x - cut).astype(np.float64), out)
+        if lp is None:
+            return wait_grid(f, x, False, 0, 0, 0, 0, self.lo[m], self.hi[m])
+        return wait_grid(f, x, True, lp.entry, lp.land, lp.p, lp.q1, lp.q1, self.hi[m])
 
     def goal(self, k: int) -> float:
         """Steps from transition k's first shown frame until its target's loop is reached (its
@@ -215,7 +210,7 @@ class PlaybackModel:
         """(transitions into m, transitions out of m): ``wait`` from standing where each one into
         m lands until each one out of m shows its first frame (cached per model)."""
         if m not in self._lw:
-            self._lw[m] = self._wait_grid(m, self._land[self._into[m]][:, None], self._entry[self._outa[m]][None, :])
+            self._lw[m] = self._wait_grid(m, self._land[self._into[m]], self._entry[self._outa[m]])
         return self._lw[m]
 
     def _graph_arrays(self) -> tuple[np.ndarray, ...]:
@@ -237,6 +232,27 @@ class PlaybackModel:
             self._csr = (src, ptr, idx.astype(np.int64), flat.astype(np.float64), off, cols)
         return self._csr
 
+    def routes_from(self, base: "PlaybackModel") -> "PlaybackModel":
+        """Find this model's routes from ``base``'s (``routes.dijkstra_added``) when this model is
+        base's graph with one transition appended that moves no motion's lo or hi (so every wait
+        between base's transitions is as in base); else (nothing to gain) by the full search.
+        Returns self."""
+        if self.F != base.F or self.loops != base.loops or self.start != base.start or self.trans[:-1] != base.trans:
+            raise ValueError("routes_from needs the base graph with one transition appended")
+        if self.lo == base.lo and self.hi == base.hi:
+            self._base = base
+        return self
+
+    def _route_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if not hasattr(self, "_ri"):
+            in_pos = np.zeros(len(self.trans), dtype=np.int64)
+            for v in self.into:
+                in_pos[v] = np.arange(len(v))
+            first_out = np.cumsum([0] + [len(v) for v in self.out]).astype(np.int64)
+            out_list = np.concatenate(self._outa).astype(np.int64) if self.trans else np.zeros(0, dtype=np.int64)
+            self._ri = (in_pos, first_out, out_list)
+        return self._ri
+
     def _routes(self, b: int) -> None:
         """Dijkstra backwards from the transitions into b: G, the route's next transition (the
         lowest-index minimiser, as a plan made at the end of the transition chooses) and the
@@ -245,11 +261,18 @@ class PlaybackModel:
         src, ptr, idx, flat, off, cols = self._graph_arrays()
         init = np.array(self.arrive[b], dtype=np.int64)
         init_g = np.array([float(self.trans[k].n) for k in self.arrive[b]], dtype=np.float64)
-        g, nxt, order = dijkstra(T, init, init_g, src, ptr, idx, flat, off, cols, self._out_pos, self._span, self._arrives[b])
-        loop = np.full(T, INF)
-        for i in order.tolist():  # a transition's next one was popped before it
-            t = self.trans[i]
-            loop[i] = self.goal(i) if self._arrives[b][i] else g[i] - g[nxt[i]] + loop[nxt[i]]
+        base = getattr(self, "_base", None)
+        if base is not None:  # one transition more than base, the others' waits the same: from base's routes
+            in_pos, first_out, out_list = self._route_index()
+            k = T - 1
+            g, nxt = dijkstra_added(T, base.G(b), base._next[b], k, bool(self._arrives[b][k]), float(self.trans[k].n), src, ptr, idx,
+                                    flat, off, cols, self._out_pos, self._span, self._arrives[b], self._target, in_pos, first_out, out_list)
+            order = np.argsort(g, kind="stable")[: int(np.isfinite(g).sum())]  # G grows along every route
+        else:
+            g, nxt, order = dijkstra(T, init, init_g, src, ptr, idx, flat, off, cols, self._out_pos, self._span, self._arrives[b])
+        if not hasattr(self, "_goal"):
+            self._goal = np.array([self.goal(k) for k in range(T)], dtype=np.float64)
+        loop = loop_steps(T, order, nxt, g, self._goal, self._arrives[b])  # along the routes, in pop order
         self._G[b], self._next[b], self._loop[b] = g, nxt, loop
 
     def loop_G(self, b: int) -> np.ndarray:
@@ -335,24 +358,10 @@ class PlaybackModel:
             f = np.array([x[0] for x in tp], dtype=np.int64)
             r = np.array([x[1] for x in tp], dtype=np.float64)
             # r + wait from every tap moment (columns) until each transition out of a (rows)
-            self._tap_grid[a] = r[None, :] + self._wait_grid(a, f[None, :], self._entry[self._outa[a]][:, None])
-        RW = self._tap_grid[a]
-        g = self.G(b)
-        outs = self._outa[a]
-        usable = np.isfinite(g[outs]) if len(outs) else np.zeros(0, dtype=bool)
-        outs = outs[usable]
-        n_taps = RW.shape[1]
-        total = np.full(n_taps, INF)
-        first = np.full(n_taps, -1, dtype=np.int64)
-        if len(outs) and n_taps:
-            S = RW[usable] + g[outs][:, None]
-            k = np.argmin(S, axis=0)  # the first minimum: the lowest transition index on ties
-            total = S[k, np.arange(n_taps)]
-            first = np.where(np.isfinite(total), outs[k], -1)
-        g1 = self.loop_G(b)
-        ok = first >= 0
-        frame, loop = total, np.full(n_taps, INF)
-        loop[ok] = frame[ok] - g[first[ok]] + g1[first[ok]]
+            self._tap_grid[a] = r[None, :] + self._wait_grid(a, f, self._entry[self._outa[a]]).T
+        # per tap moment the least r + wait + G_b over a's exits (the first minimum: the lowest
+        # transition index on ties), compiled (``routes.tap_choice``)
+        loop, frame, first = tap_choice(self._tap_grid[a], self._outa[a], self.G(b), self.loop_G(b))
         self._taps[(a, b)] = (loop, frame, first)
         return loop, frame, first
 
@@ -418,18 +427,34 @@ def _matrix(al: Any) -> tuple[tuple[float, ...], ...] | None:
 def _alignment_matrix(al: Any) -> tuple[tuple[float, ...], ...] | None:
     if al is None:
         return None
+    if hasattr(al, "matrix_rows"):  # align.Alignment: the same floats, without numpy
+        return al.matrix_rows()
     m = np.asarray(al.matrix, dtype=np.float64)
     return tuple(tuple(float(v) for v in row) for row in m)
 
 
+def _edge(t: Any, n: int) -> Edge:
+    return Edge(t.source, t.from_frame, t.target, t.to_frame, int(n if t.n is None else t.n), _alignment_matrix(t.alignment))
+
+
 def model_of(n_frames: Sequence[int], loops: Sequence[Any], transitions: Sequence[Any], n: int,
-             start: tuple[int, int] | None = None) -> PlaybackModel:
+             start: tuple[int, int] | None = None, edges: dict | None = None) -> PlaybackModel:
     """The playback model of the core's objects: ``loops.Loop`` (or None) per motion, spliced
-    with half-width n, and ``transitions.Transition`` (their own ``n``, n when None)."""
+    with half-width n, and ``transitions.Transition`` (their own ``n``, n when None).
+
+    ``edges``: a dict the caller keeps while it builds models of many graphs sharing transitions
+    (and the same n): each transition object's Edge is made once (keyed by identity)."""
     le = [None if lp is None else Edge(i, lp.end, i, lp.start, int(n), _alignment_matrix(getattr(lp, "alignment", None)))
           for i, lp in enumerate(loops)]
-    te = [Edge(t.source, t.from_frame, t.target, t.to_frame, int(n if t.n is None else t.n), _alignment_matrix(t.alignment))
-          for t in transitions]
+    if edges is None:
+        te = [_edge(t, n) for t in transitions]
+    else:
+        te = []
+        for t in transitions:
+            hit = edges.get(id(t))
+            if hit is None or hit[0] is not t:
+                hit = edges[id(t)] = (t, _edge(t, n))  # the object is kept, so its id is not reused
+            te.append(hit[1])
     return PlaybackModel(n_frames, le, te, start)
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from kinegraph.motion.graph.playback import PlaybackModel
 from kinegraph.motion.graph.splice import Splice
 
-__all__ = ["peak_accel", "accel_reference", "seam_jerk", "switch_latency"]
+__all__ = ["peak_accel", "accel_reference", "seam_jerk", "seam_jerk_after", "switch_latency"]
 
 
 def peak_accel(seq: np.ndarray, joint_mask: np.ndarray | None = None) -> np.ndarray:
@@ -118,6 +118,15 @@ def seam_jerk(A: np.ndarray, B: np.ndarray, splice: Splice, reference: float, jo
     before = float(peak_accel(raw, joint_mask).max()) / reference
     after = float(peak_accel(new, joint_mask).max()) / reference
     return before, after
+
+
+def seam_jerk_after(A: np.ndarray, B: np.ndarray, splice: Splice, reference: float, joint_mask: np.ndarray | None = None) -> float:
+    """``seam_jerk(...)[1]`` alone (the junction as shown after splicing; NaN where that is),
+    without the raw junction: the seam checks of the searches ask only for this."""
+    new = junction_sequence(A, B, splice.from_frame, splice.to_frame, splice.n, splice)
+    if new is None or reference <= 0:  # junction_sequence is None for the raw junction exactly when for this one
+        return math.nan
+    return float(peak_accel(new, joint_mask).max()) / reference
 
 
 def switch_latency(model: PlaybackModel, fps: float) -> dict[tuple[int, int], dict]:

@@ -120,10 +120,12 @@ def drop_idle_skips(n_frames: list[int], loops: list[Loop | None], transitions: 
     moments (the bridges added after ``find_skips`` may serve those taps better), one at a time
     on the playback model of what is kept. Order kept."""
     trans = list(transitions)
+    keep, edges = None, {}
     for t in [t for t in trans if t.source == t.target]:
         a = t.source
         rest = [x for x in trans if x is not t]
-        keep, drop = model_of(n_frames, loops, trans, n), model_of(n_frames, loops, rest, n)
+        keep = model_of(n_frames, loops, trans, n, edges=edges) if keep is None else keep  # the model of what is kept so far
+        drop = model_of(n_frames, loops, rest, n, edges=edges)
         if all(np.array_equal(keep.tap_waits(a, b)[1], drop.tap_waits(a, b)[1]) for b in range(len(n_frames)) if b != a):
-            trans = rest
+            trans, keep = rest, drop
     return trans

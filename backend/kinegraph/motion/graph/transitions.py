@@ -39,7 +39,7 @@ from kinegraph.motion.graph.distance import dist_motion
 from kinegraph.motion.graph.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
 from kinegraph.motion.graph.playback import Edge, PlaybackModel
-from kinegraph.motion.graph.quality import accel_reference, seam_jerk
+from kinegraph.motion.graph.quality import accel_reference, seam_jerk_after
 from kinegraph.motion.graph.splice import make_splice
 
 __all__ = ["Transition", "Query", "search_ranges", "motion_ranges", "find_transitions", "pair_search", "pair_candidates", "pair_cost", "in_loop", "seam_after", "seam_ok"]
@@ -254,7 +254,7 @@ def seam_after(t: Transition, joints, valid, masks, params: GraphParams, ref: fl
     ``quality.seam_jerk`` against the capture's reference ``ref``), inf where it is undefined."""
     sp = make_splice(t.source, joints[t.source], valid[t.source], t.from_frame, t.target, joints[t.target], valid[t.target],
                      t.to_frame, t.half_width(params.splice.n), params.splice.kind, t.alignment)
-    after = seam_jerk(joints[t.source], joints[t.target], sp, ref, masks[t.source] & masks[t.target])[1]
+    after = seam_jerk_after(joints[t.source], joints[t.target], sp, ref, masks[t.source] & masks[t.target])
     return float(after) if np.isfinite(after) else math.inf
 
 
@@ -268,11 +268,14 @@ def _smooth_enough(a: int, b: int, joints, valid, masks, params: GraphParams, re
     """``Query.accept`` for early exits from a to b: the pair (p, q = to_frame - 1) passes
     ``seam_ok`` with its own floor transform."""
     mask = masks[a] & masks[b]
+    seen: dict[tuple[int, int], bool] = {}  # the search asks about some pairs more than once
 
     def accept(p: int, q: int) -> bool:
-        al = pair_alignment(joints[a], valid[a], joints[b], valid[b], params.window, mask, p, q, up_axis=params.align.up_axis)[1] \
-            if params.align.enabled else None
-        return seam_ok(Transition(a, b, p, q, 0.0, al, n=params.splice.n), joints, valid, masks, params, ref)
+        if (p, q) not in seen:
+            al = pair_alignment(joints[a], valid[a], joints[b], valid[b], params.window, mask, p, q, up_axis=params.align.up_axis)[1] \
+                if params.align.enabled else None
+            seen[(p, q)] = seam_ok(Transition(a, b, p, q, 0.0, al, n=params.splice.n), joints, valid, masks, params, ref)
+        return seen[(p, q)]
 
     return accept
 
