@@ -28,9 +28,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-import numba
 import numpy as np
-from scipy.ndimage import minimum_filter
 
 from kinegraph.motion.graph.activity import joint_speed
 from kinegraph.motion.cancel import check
@@ -38,9 +36,9 @@ from kinegraph.motion.graph.align import Alignment, aligned_dist_motion, aligned
 from kinegraph.motion.graph.distance import dist_motion
 from kinegraph.motion.graph.loops import Loop, splice_ready
 from kinegraph.motion.params import GraphParams
-from kinegraph.motion.graph.playback import Edge, PlaybackModel
 from kinegraph.motion.graph.quality import accel_reference, seam_jerk_after
 from kinegraph.motion.graph.splice import make_splice
+from kinegraph.motion.graph.transition_select import local_minima, select, select_latency, tap_frames
 
 __all__ = ["Transition", "Query", "search_ranges", "motion_ranges", "find_transitions", "pair_search", "pair_candidates", "pair_cost", "in_loop", "seam_after", "seam_ok"]
 
@@ -170,85 +168,6 @@ def in_loop(t: Transition, loops: list[Loop | None]) -> bool:
     return (a is None or a.start <= t.from_frame <= a.end) and (b is None or b.start <= t.to_frame <= b.end)
 
 
-@numba.njit(cache=True, nogil=True)
-def _sparse_minima(D, ii, jj, r, out):  # pragma: no cover - numba
-    R, C = D.shape
-    for k in range(ii.shape[0]):
-        i, j = ii[k], jj[k]
-        d = D[i, j]
-        ok = True
-        for a in range(max(0, i - r), min(R, i + r + 1)):
-            for b in range(max(0, j - r), min(C, j + r + 1)):
-                if D[a, b] < d:
-                    ok = False
-                    break
-            if not ok:
-                break
-        out[i, j] = ok
-
-
-def _local_minima(D: np.ndarray, r: int, limit: float = np.inf) -> np.ndarray:
-    """Entries at most ``limit`` that no entry within +-r (in both directions) undercuts; outside
-    the matrix counts as +inf (``minimum_filter`` with a constant +inf border, on the few
-    entries under the limit only)."""
-    cand = D <= limit
-    if r <= 0:
-        return cand & np.isfinite(D)
-    ii, jj = np.nonzero(cand)
-    out = np.zeros(D.shape, dtype=bool)
-    if len(ii) * (2 * r + 1) ** 2 > 4 * D.size:  # dense: the separable filter is cheaper
-        return (minimum_filter(D, size=2 * r + 1, mode="constant", cval=np.inf) >= D) & cand & np.isfinite(D)
-    _sparse_minima(np.ascontiguousarray(D, dtype=np.float64), ii.astype(np.int64), jj.astype(np.int64), int(r), out)
-    return out
-
-
-def _select(cands: list[tuple[float, int, int]], k: int, sep: int) -> list[tuple[float, int, int]]:
-    """Greedy: cheapest first, each at least ``sep`` source frames from those kept."""
-    out: list[tuple[float, int, int]] = []
-    for c in sorted(cands):
-        if all(abs(c[1] - o[1]) >= sep for o in out):
-            out.append(c)
-            if len(out) == k:
-                break
-    return out
-
-
-def _select_latency(cands, k: int, sep: int, F_a: int, loop_a: Loop | None, F_b: int, loop_b: Loop | None, n: int, n_loop: int,
-                    taps: list[tuple[int, int]]) -> list[tuple[float, int, int]]:
-    """Greedy: the candidate that most lowers the mean wait of the source's tap moments for the
-    target (to its loop), then the next, each at least ``sep`` source frames from those kept."""
-    if not cands or not taps:
-        return _select(cands, k, sep)
-    la = None if loop_a is None else Edge(0, loop_a.end, 0, loop_a.start, n_loop)
-    src = PlaybackModel([F_a], [la], [], start=(0, 0))
-    f = np.array([t[0] for t in taps], dtype=np.int64)
-    r = np.array([t[1] for t in taps], dtype=np.float64)
-    P = np.array([c[1] for c in cands], dtype=np.int64)
-    Q1 = np.array([c[2] + 1 for c in cands], dtype=np.int64)
-    goal = np.full(len(cands), float(n))
-    if loop_b is not None:
-        goal += np.where(Q1 < loop_b.start, loop_b.start - Q1, 0)
-        goal += np.where(Q1 > loop_b.end, F_b - Q1, 0)
-    W = np.stack([r + src.waits(0, f, int(x)) for x in P - n + 1]) + goal[:, None]  # (candidates, taps)
-    big = 10.0 * (F_a + F_b) + 1.0  # a tap no candidate answers counts as a very long wait
-    W = np.where(np.isfinite(W), W, big)
-    cost = np.array([c[0] for c in cands])
-    cur = np.full(len(taps), big)
-    chosen: list[int] = []
-    free = np.ones(len(cands), dtype=bool)
-    while len(chosen) < k and free.any():
-        gain = cur.mean() - np.minimum(cur[None, :], W).mean(axis=1)
-        gain = np.where(free, gain, -np.inf)
-        best = np.flatnonzero(gain >= gain.max() - 1e-9)
-        if gain.max() <= 1e-9 and chosen:
-            break
-        c = int(best[np.argmin(cost[best])])
-        chosen.append(c)
-        cur = np.minimum(cur, W[c])
-        free &= np.abs(P - P[c]) >= sep
-    return [cands[c] for c in chosen]
-
-
 def seam_after(t: Transition, joints, valid, masks, params: GraphParams, ref: float) -> float:
     """Seam jerk after splicing of transition ``t`` (its own half-width and floor transform;
     ``quality.seam_jerk`` against the capture's reference ``ref``), inf where it is undefined."""
@@ -278,15 +197,6 @@ def _smooth_enough(a: int, b: int, joints, valid, masks, params: GraphParams, re
         return seen[(p, q)]
 
     return accept
-
-
-def _tap_frames(F: int, loop: Loop | None, leave: tuple[int, int], land: tuple[int, int], n_loop: int) -> list[tuple[int, int]]:
-    """The source's tap moments as the playback model has them: one pass of its loop, or (no
-    loop) the frames from its first landing to its last exit."""
-    if loop is not None:
-        lp = Edge(0, loop.end, 0, loop.start, n_loop)
-        return [(f, 0) for f in range(lp.q1 + lp.n, lp.p - lp.n + 1)] + [(lp.land, lp.span - k) for k in range(2 * lp.n)]
-    return [(f, 0) for f in range(max(0, land[0]), min(F - 1, leave[1]) + 1)]
 
 
 @dataclass(frozen=True)
@@ -368,7 +278,7 @@ def pair_search(A, va, ca, B, vb, cb, rows, cols, params: GraphParams, mask, J_u
                                                    up_axis=params.align.up_axis)
             else:
                 D = dist_motion(A, va, B, vb, N, mask, rows=(g0, g1 + 1), cols=(h0, h1 + 1)).astype(np.float64)
-            is_min = _local_minima(D, r, limit)
+            is_min = local_minima(D, r, limit)
             ri = np.arange(g0, g1 + 1)
             ci = np.arange(h0, h1 + 1)
             for k, (qu, (rowok, colok, max_cost, min_cost)) in enumerate(zip(queries, prepared)):
@@ -508,10 +418,10 @@ def find_transitions(
                                     [Query(n, tp.max_cost_per_joint, rows, cols, early=tp.early_exits,
                                            accept=_smooth_enough(a, b, joints, valid, joint_masks, params, ref) if tp.early_exits else None)])[0]
         if tp.select == "latency":
-            taps = _tap_frames(len(A), loops[a], ranges[a][0], ranges[a][1], n)
-            chosen = _select_latency(cands, tp.max_per_pair, sep, len(A), loops[a], len(B), loops[b], n, n, taps)
+            taps = tap_frames(len(A), loops[a], ranges[a][0], ranges[a][1], n)
+            chosen = select_latency(cands, tp.max_per_pair, sep, len(A), loops[a], len(B), loops[b], n, n, taps)
         else:
-            chosen = _select(cands, tp.max_per_pair, sep)
+            chosen = select(cands, tp.max_per_pair, sep)
         for cost, p, q in sorted(chosen, key=lambda c: c[1]):
             out.append(Transition(a, b, p, q, cost, aligns.get((p, q)), n=n))
         if progress is not None:
