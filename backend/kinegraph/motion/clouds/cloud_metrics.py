@@ -103,6 +103,7 @@ def chamfer_reference(
         if len(cand) > pairs_per_motion:
             cand = np.sort(rng.choice(cand, size=pairs_per_motion, replace=False))
         vals += [chamfer(m.cloud(f), m.cloud(f + 1), max_points=max_points) for f in cand]
+        release(m)  # a mapped cloud's pages go back (session-20: ~870 MB over the twenty motions otherwise)
     return float(np.median(vals)) if vals else float("nan")
 
 

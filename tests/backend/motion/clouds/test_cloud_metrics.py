@@ -101,8 +101,12 @@ def test_deformation_and_junction_figures_give_mapped_pages_back_as_they_go(monk
     assert len(released) >= frames // 3 and set(released) == {"A", "B"}
     released.clear()
     monkeypatch.setattr(cloud_metrics, "release", lambda m: released.append(m.name))
+    cloud_metrics.chamfer_reference(motions)
+    assert released == ["A", "B"]  # each motion's pages once its pairs are measured
+    released.clear()
+    monkeypatch.setattr(cloud_metrics, "chamfer_reference", lambda *a, **k: 0.01)
     cloud_metrics.cloud_quality(motions, None, splices, clouds, [None, None])
-    assert len(released) >= 2 and set(released) == {"A", "B"}
+    assert len(released) >= 2 and set(released) == {"A", "B"}  # the junctions', every 32
 
 
 def test_splices_touching_motions_without_clouds_get_no_clouds():
