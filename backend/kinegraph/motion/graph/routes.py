@@ -18,7 +18,14 @@ __all__ = ["dijkstra", "dijkstra_added", "loop_steps", "tap_choice", "wait_grid"
 
 @numba.njit(cache=True, nogil=True)
 def _heap_push(keys, ids, size, key, i):  # pragma: no cover - numba
-    """Push (key, i) on the binary min-heap of (key, id) pairs in keys/ids[:size]; the new size."""
+    """Push (key, i) on the binary min-heap of (key, id) pairs in keys/ids[:size], the arrays
+    doubled first when full; the (maybe new) arrays and the new size."""
+    if size == len(keys):
+        k2 = np.empty(max(2 * size, 16), dtype=np.float64)
+        i2 = np.empty(max(2 * size, 16), dtype=np.int64)
+        k2[:size] = keys[:size]
+        i2[:size] = ids[:size]
+        keys, ids = k2, i2
     j = size
     keys[j], ids[j] = key, i
     while j > 0:
@@ -28,7 +35,7 @@ def _heap_push(keys, ids, size, key, i):  # pragma: no cover - numba
         keys[up], keys[j] = keys[j], keys[up]
         ids[up], ids[j] = ids[j], ids[up]
         j = up
-    return size + 1
+    return keys, ids, size + 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -73,7 +80,7 @@ def dijkstra(T, init, init_g, src, ptr, idx, flat, off, cols, out_pos, span, arr
     size = 0
     for j in range(len(init)):
         g[init[j]] = init_g[j]
-        size = _heap_push(keys, ids, size, init_g[j], init[j])
+        keys, ids, size = _heap_push(keys, ids, size, init_g[j], init[j])
     while size > 0:
         d, i, size = _heap_pop(keys, ids, size)
         if done[i]:
@@ -90,13 +97,7 @@ def dijkstra(T, init, init_g, src, ptr, idx, flat, off, cols, out_pos, span, arr
             ge = g[e]
             if nd < ge or (nd == ge and i < nxt[e]):
                 if nd < ge:
-                    if size == len(keys):  # grow the heap
-                        k2 = np.empty(2 * size, dtype=np.float64)
-                        i2 = np.empty(2 * size, dtype=np.int64)
-                        k2[:size] = keys[:size]
-                        i2[:size] = ids[:size]
-                        keys, ids = k2, i2
-                    size = _heap_push(keys, ids, size, nd, e)
+                    keys, ids, size = _heap_push(keys, ids, size, nd, e)
                 g[e] = nd
                 nxt[e] = i
     return g, nxt, order[:n_order]
@@ -147,7 +148,7 @@ def dijkstra_added(T, g0, nxt0, t, t_arrives, t_init, src, ptr, idx, flat, off, 
         return g, nxt
     keys = np.empty(16, dtype=np.float64)
     ids = np.empty(16, dtype=np.int64)
-    size = _heap_push(keys, ids, 0, g[t], t)
+    keys, ids, size = _heap_push(keys, ids, 0, g[t], t)
     while size > 0:
         d, i, size = _heap_pop(keys, ids, size)
         if changed[i] or d > g[i]:
@@ -161,13 +162,7 @@ def dijkstra_added(T, g0, nxt0, t, t_arrives, t_init, src, ptr, idx, flat, off, 
             nd = span[e] + flat[off[s] + r * cols[s] + out_pos[i]] + d
             if nd < g[e]:
                 g[e] = nd
-                if size == len(keys):
-                    k2 = np.empty(2 * size, dtype=np.float64)
-                    i2 = np.empty(2 * size, dtype=np.int64)
-                    k2[:size] = keys[:size]
-                    i2[:size] = ids[:size]
-                    keys, ids = k2, i2
-                size = _heap_push(keys, ids, size, nd, e)
+                keys, ids, size = _heap_push(keys, ids, size, nd, e)
     redo = np.zeros(T, dtype=np.bool_)
     for i in range(T):
         if changed[i]:
