@@ -44,14 +44,14 @@ def test_a_cancel_during_cloud_deformation_ends_cancelled_and_stores_nothing(app
         return real_cancelled(self)
 
     monkeypatch.setattr(JobHandle, "cancelled", cancelled)
-    real_frame = deform_splices.deform_frame_cloud
+    real_frame = deform_splices.deform_frame_cloud_to  # one captured frame, deformed for each splice replacing it
     deformed: list[int] = []
     first = threading.Lock()
 
     def frame(*a, **kw):
         with first:
             deformed.append(1)
-            if len(deformed) == 1:  # the first spliced frame: cancel as the API does, wait until the job sees it
+            if len(deformed) == 1:  # the first captured frame: cancel as the API does, wait until the job sees it
                 with app.state.session_factory() as s:
                     request_cancel(s, s.get(Job, job_id))
                 deadline = time.monotonic() + 60
@@ -60,7 +60,7 @@ def test_a_cancel_during_cloud_deformation_ends_cancelled_and_stores_nothing(app
                     time.sleep(0.05)
         return real_frame(*a, **kw)
 
-    monkeypatch.setattr(deform_splices, "deform_frame_cloud", frame)
+    monkeypatch.setattr(deform_splices, "deform_frame_cloud_to", frame)
     assert run_job(JobContext(settings, app.state.session_factory, app.state.blobs), job_id) == "cancelled"
     assert deformed, "the build reached cloud deformation"
     job = client.get(f"/api/v1/jobs/{job_id}", headers=auth()).json()
