@@ -411,12 +411,5 @@ def embedded_deform(
     report : DeformReport
         Handle residual, edge-length distortion, energies, iterations.
     """
-    if not isinstance(params, DeformParams):
-        raise TypeError(f"params must be a DeformParams, got {type(params).__name__}")
-    h = np.asarray(handles_src, dtype=np.float64)
-    q = np.asarray(handles_dst, dtype=np.float64)
-    if h.ndim != 2 or h.shape[1] != 3 or h.shape != q.shape:
-        raise ValueError(f"handles_src and handles_dst must both have shape (H, 3), got {h.shape} and {q.shape}")
-    if not np.isfinite(q).all():
-        raise ValueError("points and handles must be finite (no NaN or infinite coordinates)")
-    return DeformFrame(points, h, params, skeleton=skeleton).deform(q)
+    # the inputs are checked by DeformFrame (points, handles_src, params) and deform (handles_dst)
+    return DeformFrame(points, handles_src, params, skeleton=skeleton).deform(handles_dst)
